@@ -1,0 +1,41 @@
+// shearjam: dense suspensions of 2D particles sheared between rough walls.
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+
+namespace {
+void usage(std::ostream& out) {
+  out << "Usage: shearjam COMMAND [OPTIONS]\n\n"
+         "Commands:\n"
+         "  run       run the shear-reversal protocol on a scene (the embedded default if none)\n"
+         "  contact   pair contact geometry of shapes read from standard input (--batch)\n"
+         "  info      the compiled-in variants and policies\n\n"
+         "'shearjam COMMAND --help' describes each command.\n";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(std::cerr);
+    return 2;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (command == "run") return shearjam::app::run_command(args);
+    if (command == "contact") return shearjam::app::contact_command(args);
+    if (command == "info") return shearjam::app::info_command(args);
+    if (command == "--help" || command == "-h" || command == "help") {
+      usage(std::cout);
+      return 0;
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "shearjam " << command << ": " << e.what() << "\n";
+    return 3;
+  }
+  std::cerr << "shearjam: unknown command '" << command << "'\n";
+  usage(std::cerr);
+  return 2;
+}

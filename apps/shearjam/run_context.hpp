@@ -1,0 +1,38 @@
+// What the run command hands to a compiled variant: the validated scene, where to write, and the
+// flags shared by all realizations.
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <shearjam/io/scene.hpp>
+#include <shearjam/protocol/reversal_protocol.hpp>
+#include <string>
+
+namespace shearjam::app {
+
+struct RunContext {
+  Scene scene;
+  std::filesystem::path output;
+  bool resume = false;
+  bool quiet = false;
+  std::atomic<bool>* stop = nullptr;
+};
+
+/// Per-realization status shown on the progress line.
+struct RealizationStatus {
+  std::atomic<int> phase{-1};
+  std::atomic<double> strain{0.0};
+  std::atomic<double> rate{0.0};
+  std::atomic<double> phi{0.0};
+};
+
+struct RealizationResult {
+  RealizationSummary summary;
+  long seed = 0;
+  double cpu_seconds = 0.0;
+  long steps = 0;
+  bool ok = false;
+  std::string error;
+};
+
+}  // namespace shearjam::app

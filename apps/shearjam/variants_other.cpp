@@ -1,0 +1,11 @@
+// Spherocylinders, and the wall-roughness variants of the SI (Fig. S4): ellipse walls with
+// flowing discs, disc walls with flowing ellipses.
+#include "make_variant.hpp"
+
+namespace shearjam::app {
+void register_other_variants(std::vector<Variant>& out) {
+  add_variants<Spherocylinder, Spherocylinder, CappedEuler, Dopri5>(out);
+  add_variants<Disc, Ellipse, CappedEuler, Dopri5>(out);
+  add_variants<Ellipse, Disc, CappedEuler, Dopri5>(out);
+}
+}  // namespace shearjam::app

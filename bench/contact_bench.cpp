@@ -1,0 +1,184 @@
+// Cost of one pair-contact evaluation, per pair type, cold and warm-started.
+//
+// Each benchmark sweeps a fixed pool of random near-contact pairs (pregenerated, fixed seed:
+// a in [0.5, 1.5], aspect ratio in [1, 5], any orientation, signed distance in [-0.1, 0.1] of the
+// smaller width). Every sweep moves each pair one step around a small closed loop in
+// (x_j, y_j, theta_j) (amplitude 1e-3 of the smaller width, 64 steps: ~1e-4 per call, like a
+// dynamics step), so consecutive calls on a pair see slightly different configurations.
+//   cold: no warm start (a new pair every call, as after a neighbour-list rebuild);
+//   warm: each pair keeps its WarmStart from the previous sweep.
+// Counters: per_pair = time per contact evaluation; vs_disc_disc = that time over the time of the
+// closed-form disc-disc contact on its own pool, measured at start-up by the same loop in the
+// same process (so the ratio is comparable across machines). disc-disc is the simplest
+// hand-written baseline the other pairs are compared with.
+//
+//   cmake -S . -B build-bench -DSHEARJAM_BUILD_BENCH=ON -DSHEARJAM_BUILD_TESTS=OFF
+//   cmake --build build-bench --target contact_bench && build-bench/bench/contact_bench
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <random>
+#include <shearjam/geometry/contact.hpp>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace shearjam;
+
+constexpr std::size_t kPoolSize = 1024;
+constexpr unsigned kLoopSteps = 64;  // steps around the drift loop (a power of 2)
+
+template <class S>
+S random_shape(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const double a = 0.5 + U(rng);
+  if constexpr (std::is_same_v<S, Disc>) {
+    return Disc(a);
+  } else {
+    return S(a, a / (1.0 + 4.0 * U(rng)));
+  }
+}
+
+struct Drift {
+  double dx, dy, dtheta;
+};
+
+/// Closed loop of small displacements, in units of the smaller width of the pair.
+const std::array<Drift, kLoopSteps>& drift_loop() {
+  static const std::array<Drift, kLoopSteps> loop = [] {
+    std::array<Drift, kLoopSteps> l{};
+    for (unsigned m = 0; m < kLoopSteps; ++m) {
+      const double phi = 2.0 * pi * m / kLoopSteps;
+      l[m] = {1e-3 * std::cos(phi), 1e-3 * std::sin(phi), 1e-3 * std::sin(phi + 1.0)};
+    }
+    return l;
+  }();
+  return loop;
+}
+
+template <class SI, class SJ>
+struct Pool {
+  std::vector<SI> si;
+  std::vector<SJ> sj;
+  std::vector<Pose> pi, pj;
+  std::vector<double> scale;  // smaller width of the pair
+};
+
+template <class SI, class SJ>
+Pool<SI, SJ> make_pool(std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  Pool<SI, SJ> pool;
+  while (pool.si.size() < kPoolSize) {
+    const SI si = random_shape<SI>(rng);
+    const SJ sj = random_shape<SJ>(rng);
+    const double bmin = std::min(si.width(), sj.width());
+    const Pose pi_{Vec2{20.0 * U(rng) - 10.0, 20.0 * U(rng) - 10.0}, 2.0 * pi * U(rng)};
+    const double theta_j = 2.0 * pi * U(rng);
+    const Vec2 dir = unit(2.0 * pi * U(rng));
+    const double target = (0.2 * U(rng) - 0.1) * bmin;
+    // The signed distance grows monotonically along a ray from c_i: bisect for the target.
+    double lo = 0.0, hi = si.length() + sj.length();
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (contact(si, pi_, sj, Pose{pi_.centre + mid * dir, theta_j}).signed_distance < target ? lo
+                                                                                            : hi) =
+          mid;
+    }
+    pool.si.push_back(si);
+    pool.sj.push_back(sj);
+    pool.pi.push_back(pi_);
+    pool.pj.push_back(Pose{pi_.centre + 0.5 * (lo + hi) * dir, theta_j});
+    pool.scale.push_back(bmin);
+  }
+  return pool;
+}
+
+/// One sweep over the pool at drift phase `phase`; returns a checksum so nothing is elided.
+template <class SI, class SJ>
+double sweep(const Pool<SI, SJ>& pool, WarmStart* warm, unsigned phase) {
+  const auto& loop = drift_loop();
+  double sum = 0.0;
+  for (std::size_t p = 0; p < kPoolSize; ++p) {
+    const Drift& d = loop[(phase + p) & (kLoopSteps - 1)];
+    const double s = pool.scale[p];
+    const Pose pj{pool.pj[p].centre + Vec2{s * d.dx, s * d.dy}, pool.pj[p].theta + s * d.dtheta};
+    const ContactGeometry g =
+        contact(pool.si[p], pool.pi[p], pool.sj[p], pj, warm ? warm + p : nullptr);
+    benchmark::DoNotOptimize(g);
+    sum += g.signed_distance;
+  }
+  return sum;
+}
+
+double g_disc_disc_ns = 0.0;  // per pair, measured at start-up
+
+template <class SI, class SJ>
+double time_per_pair_ns(const Pool<SI, SJ>& pool, WarmStart* warm, int sweeps) {
+  unsigned phase = 0;
+  double best = 1e300;
+  for (int rep = 0; rep < 5; ++rep) {
+    const auto t0 = std::chrono::steady_clock::now();
+    double sum = 0.0;
+    for (int k = 0; k < sweeps; ++k) sum += sweep(pool, warm, phase++);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(sum);
+    best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count() /
+                              (double(sweeps) * kPoolSize));
+  }
+  return best;
+}
+
+template <class SI, class SJ>
+void bm_contact(benchmark::State& state, bool warm_started, std::uint64_t seed) {
+  const Pool<SI, SJ> pool = make_pool<SI, SJ>(seed);
+  std::vector<WarmStart> warm(kPoolSize);
+  WarmStart* w = warm_started ? warm.data() : nullptr;
+  unsigned phase = 0;
+  if (w) sweep(pool, w, phase++);  // the first call of a pair is cold
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) benchmark::DoNotOptimize(sweep(pool, w, phase++));
+  const auto t1 = std::chrono::steady_clock::now();
+  const double ns =
+      std::chrono::duration<double, std::nano>(t1 - t0).count() /
+      (double(std::max<benchmark::IterationCount>(state.iterations(), 1)) * kPoolSize);
+  state.counters["per_pair"] =
+      benchmark::Counter(double(kPoolSize), benchmark::Counter::kIsIterationInvariantRate |
+                                                benchmark::Counter::kInvert);
+  state.counters["vs_disc_disc"] = g_disc_disc_ns > 0.0 ? ns / g_disc_disc_ns : 0.0;
+}
+
+template <class SI, class SJ>
+void register_pair(const char* name, std::uint64_t seed) {
+  for (bool warm : {false, true}) {
+    const std::string full = std::string("contact/") + name + (warm ? "/warm" : "/cold");
+    benchmark::RegisterBenchmark(
+        full.c_str(), [warm, seed](benchmark::State& s) { bm_contact<SI, SJ>(s, warm, seed); });
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  {
+    const Pool<Disc, Disc> pool = make_pool<Disc, Disc>(1);
+    g_disc_disc_ns = time_per_pair_ns(pool, nullptr, 400);
+    std::printf("disc-disc baseline: %.2f ns per contact (min of 5 x 400 sweeps of %zu pairs)\n",
+                g_disc_disc_ns, kPoolSize);
+  }
+  register_pair<Disc, Disc>("disc-disc", 1);
+  register_pair<Disc, Ellipse>("disc-ellipse", 2);
+  register_pair<Ellipse, Ellipse>("ellipse-ellipse", 3);
+  register_pair<Disc, Spherocylinder>("disc-sc", 4);
+  register_pair<Spherocylinder, Spherocylinder>("sc-sc", 5);
+  register_pair<Ellipse, Spherocylinder>("ellipse-sc", 6);
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,44 @@
+// Integrator policies: each wraps a Boost.Odeint stepper (or one written to odeint's stepper
+// concepts) and takes one accepted step of a system at a time, never stepping past a limit the
+// driver sets (an output time, a reversal, the end of a segment). The driver keeps the neighbour
+// list valid between steps; a policy never rebuilds anything inside a step.
+#pragma once
+
+#include <concepts>
+#include <limits>
+#include <shearjam/core/state.hpp>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace shearjam {
+
+struct IntegratorSettings {
+  double dt = 1e-3;                // fixed steppers: the step; adaptive: the first trial step
+  double abs_tol = 1e-6;           // controlled steppers (absolute error per step, length units)
+  double rel_tol = 1e-6;           // controlled steppers (relative error per step)
+  double max_displacement = 0.01;  // capped Euler: largest non-affine displacement per step
+  double dt_max = std::numeric_limits<double>::infinity();  // cap on any step
+  double dt_min = 1e-14;           // a smaller accepted step means the stepper stalled
+};
+
+/// The stepper could not make progress (step size underflow or endless rejections).
+class StepperStalled : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A system the capped Euler stepper can bound: how fast the bodies move relative to the flow.
+template <class Sys>
+concept DisplacementRated = requires(const Sys& s, const state_type& x, const state_type& dxdt) {
+  { s.displacement_rate(x, dxdt) } -> std::convertible_to<double>;
+};
+
+template <class I>
+concept IntegratorPolicy = requires {
+  { I::name } -> std::convertible_to<std::string_view>;
+  { I::is_adaptive } -> std::convertible_to<bool>;
+  { I::order } -> std::convertible_to<int>;
+};
+
+}  // namespace shearjam

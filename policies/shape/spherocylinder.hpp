@@ -1,0 +1,57 @@
+// Spherocylinder in 2D (a stadium): a segment of length l = a - b along the major axis, swept by a
+// disc of radius r = b/2. a = tip-to-tip length, b = width.
+//
+// With psi = phi - theta:  h(phi) = (l/2) |cos psi| + r.
+// h is not differentiable where cos psi = 0: there n is normal to a flat flank (radius of
+// curvature +infinity). Elsewhere h'' = -(l/2)|cos psi| and rho = h + h'' = r (the caps).
+#pragma once
+
+#include <policies/shape/shape_concept.hpp>
+
+namespace shearjam {
+
+struct Spherocylinder {
+  static constexpr std::string_view name = "spherocylinder";
+  static constexpr bool has_orientation = true;
+  static constexpr bool has_smooth_support = false;
+
+  double a = 1.0;  // tip-to-tip length
+  double b = 1.0;  // width
+
+  Spherocylinder() = default;
+  Spherocylinder(double a_, double b_) : a(a_), b(b_) {}
+
+  double length() const { return a; }
+  double width() const { return b; }
+  double segment_length() const { return a - b; }
+  double cap_radius() const { return 0.5 * b; }
+  double area() const { return (a - b) * b + pi * b * b / 4.0; }
+  double bounding_radius() const { return a / 2.0; }
+
+  double support(const Vec2& n, double theta) const {
+    return 0.5 * (a - b) * std::abs(n.dot(unit(theta))) + 0.5 * b;
+  }
+  /// On a flank (n exactly normal to the axis) the support set is the whole flank; this returns
+  /// its midpoint. The pair routines handle flank contacts with their own rule.
+  Vec2 support_point(const Vec2& n, double theta) const {
+    const Vec2 e = unit(theta);
+    const double ne = n.dot(e);
+    const double side = ne > 0.0 ? 1.0 : (ne < 0.0 ? -1.0 : 0.0);
+    return 0.5 * (a - b) * side * e + 0.5 * b * n;
+  }
+  SupportDerivatives support_derivatives(double phi, double theta) const {
+    const double psi = phi - theta;
+    const double c = std::cos(psi), s = std::sin(psi);
+    const double half = 0.5 * (a - b);
+    const double sign = c >= 0.0 ? 1.0 : -1.0;
+    return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
+  }
+  double radius_of_curvature(const Vec2& n, double theta) const {
+    return n.dot(unit(theta)) == 0.0 && a > b ? infinity : 0.5 * b;
+  }
+  static Vec2 orientation(double theta) { return unit(theta); }
+};
+
+static_assert(ShapePolicy<Spherocylinder>);
+
+}  // namespace shearjam

@@ -1,0 +1,45 @@
+// Small scenes shared by the dynamics tests.
+#pragma once
+
+#include <policies/boundary/rough_walls.hpp>
+#include <policies/boundary/unbounded.hpp>
+#include <policies/contact/hookean.hpp>
+#include <policies/hydro/stokes_drag.hpp>
+#include <policies/integrator/capped_euler.hpp>
+#include <policies/integrator/controlled.hpp>
+#include <policies/integrator/fixed_step.hpp>
+#include <policies/shape/disc.hpp>
+#include <policies/shape/ellipse.hpp>
+#include <random>
+#include <shearjam/protocol/placement.hpp>
+#include <shearjam/simulation.hpp>
+
+namespace shearjam::testing {
+
+template <class Shape, class WallShape, class Integrator>
+using WalledSimulation =
+    Simulation<Shape, Hookean, StokesDrag, RoughWalls<WallShape>, Integrator>;
+
+/// A random placement of n particles between rough walls, ready to run.
+template <class Shape, class WallShape, class Integrator>
+WalledSimulation<Shape, WallShape, Integrator> walled_scene(int n, double aspect, double phi0,
+                                                            unsigned seed, Driving driving,
+                                                            IntegratorSettings settings,
+                                                            double k = 1e3) {
+  std::mt19937_64 rng(seed);
+  PlacementSettings ps;
+  ps.particles = n;
+  ps.aspect_ratio = Shape::has_orientation ? aspect : 1.0;
+  ps.wall_aspect_ratio = WallShape::has_orientation ? aspect : 1.0;
+  ps.phi_initial = phi0;
+  auto placed = place_between_walls<Shape, WallShape>(ps, rng);
+  StokesDrag hydro(StokesDrag::params{1.0});
+  Particles<Shape, StokesDrag> particles;
+  for (const auto& s : placed.shapes) particles.add(s, hydro);
+  using System = OverdampedSystem<Shape, Hookean, StokesDrag, RoughWalls<WallShape>>;
+  System sys(std::move(particles), placed.walls, Hookean({k}), hydro, typename System::params{},
+             driving);
+  return WalledSimulation<Shape, WallShape, Integrator>(std::move(sys), placed.state, settings);
+}
+
+}  // namespace shearjam::testing
