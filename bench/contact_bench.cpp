@@ -7,10 +7,14 @@
 // dynamics step), so consecutive calls on a pair see slightly different configurations.
 //   cold: no warm start (a new pair every call, as after a neighbour-list rebuild);
 //   warm: each pair keeps its WarmStart from the previous sweep.
-// Counters: per_pair = time per contact evaluation; vs_disc_disc = that time over the time of the
-// closed-form disc-disc contact on its own pool, measured at start-up by the same loop in the
-// same process (so the ratio is comparable across machines). disc-disc is the simplest
-// hand-written baseline the other pairs are compared with.
+// As in a dynamics host, each step first builds one Pose per body (its constructor computes the
+// unit axis: one sincos per body and step, shared by all the pairs of that body) and then
+// evaluates the pairs with those poses; the warm-started runs pass a WarmStart per pair, and so
+// does the disc-disc baseline (both sides of a ratio do what a host would make them do).
+// Counters: per_pair_ns = time per contact evaluation (the reported Time is the contact sweeps
+// only, manual timing); pose_per_body_ns = the pose update per body, timed apart; vs_disc_disc =
+// per_pair_ns over the warm-started disc-disc time on its own pool, measured at start-up by the
+// same loop in the same process. disc-disc is the simplest hand-written baseline.
 //
 //   cmake -S . -B build-bench -DSHEARJAM_BUILD_BENCH=ON -DSHEARJAM_BUILD_TESTS=OFF
 //   cmake --build build-bench --target contact_bench && build-bench/bench/contact_bench
@@ -98,58 +102,91 @@ Pool<SI, SJ> make_pool(std::uint64_t seed) {
   return pool;
 }
 
-/// One sweep over the pool at drift phase `phase`; returns a checksum so nothing is elided.
+/// The poses of one step: every body of the pool moved to drift phase `phase` (the host's
+/// once-per-body work: one Pose, i.e. one sincos for its axis, per body and step).
 template <class SI, class SJ>
-double sweep(const Pool<SI, SJ>& pool, WarmStart* warm, unsigned phase) {
+void update_poses(const Pool<SI, SJ>& pool, unsigned phase, std::vector<Pose>& pi_now,
+                  std::vector<Pose>& pj_now) {
   const auto& loop = drift_loop();
-  double sum = 0.0;
   for (std::size_t p = 0; p < kPoolSize; ++p) {
     const Drift& d = loop[(phase + p) & (kLoopSteps - 1)];
     const double s = pool.scale[p];
-    const Pose pj{pool.pj[p].centre + Vec2{s * d.dx, s * d.dy}, pool.pj[p].theta + s * d.dtheta};
+    pi_now[p] = pool.pi[p];
+    pj_now[p] =
+        Pose{pool.pj[p].centre + Vec2{s * d.dx, s * d.dy}, pool.pj[p].theta + s * d.dtheta};
+  }
+}
+
+/// One sweep of contact evaluations over the pool; returns a checksum so nothing is elided.
+template <class SI, class SJ>
+double sweep(const Pool<SI, SJ>& pool, const std::vector<Pose>& pi_now,
+             const std::vector<Pose>& pj_now, WarmStart* warm) {
+  double sum = 0.0;
+  for (std::size_t p = 0; p < kPoolSize; ++p) {
     const ContactGeometry g =
-        contact(pool.si[p], pool.pi[p], pool.sj[p], pj, warm ? warm + p : nullptr);
+        contact(pool.si[p], pi_now[p], pool.sj[p], pj_now[p], warm ? warm + p : nullptr);
     benchmark::DoNotOptimize(g);
     sum += g.signed_distance;
   }
   return sum;
 }
 
-double g_disc_disc_ns = 0.0;  // per pair, measured at start-up
+using Clock = std::chrono::steady_clock;
+double ns_between(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::nano>(b - a).count();
+}
 
+double g_disc_disc_ns = 0.0;  // per pair, warm-started, measured at start-up
+
+/// Best of 5 runs of `sweeps` sweeps: contact time per pair (pose updates not counted).
 template <class SI, class SJ>
 double time_per_pair_ns(const Pool<SI, SJ>& pool, WarmStart* warm, int sweeps) {
+  std::vector<Pose> pi_now(kPoolSize), pj_now(kPoolSize);
   unsigned phase = 0;
+  update_poses(pool, phase++, pi_now, pj_now);
+  if (warm) sweep(pool, pi_now, pj_now, warm);  // the first call of a pair is cold
   double best = 1e300;
   for (int rep = 0; rep < 5; ++rep) {
-    const auto t0 = std::chrono::steady_clock::now();
-    double sum = 0.0;
-    for (int k = 0; k < sweeps; ++k) sum += sweep(pool, warm, phase++);
-    const auto t1 = std::chrono::steady_clock::now();
+    double ns = 0.0, sum = 0.0;
+    for (int k = 0; k < sweeps; ++k) {
+      update_poses(pool, phase++, pi_now, pj_now);
+      const auto t0 = Clock::now();
+      sum += sweep(pool, pi_now, pj_now, warm);
+      ns += ns_between(t0, Clock::now());
+    }
     benchmark::DoNotOptimize(sum);
-    best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count() /
-                              (double(sweeps) * kPoolSize));
+    best = std::min(best, ns / (double(sweeps) * kPoolSize));
   }
   return best;
 }
 
+/// Manual time = the contact sweeps only; the pose updates between them are timed apart and
+/// reported per body (pose_per_body).
 template <class SI, class SJ>
 void bm_contact(benchmark::State& state, bool warm_started, std::uint64_t seed) {
   const Pool<SI, SJ> pool = make_pool<SI, SJ>(seed);
   std::vector<WarmStart> warm(kPoolSize);
+  std::vector<Pose> pi_now(kPoolSize), pj_now(kPoolSize);
   WarmStart* w = warm_started ? warm.data() : nullptr;
   unsigned phase = 0;
-  if (w) sweep(pool, w, phase++);  // the first call of a pair is cold
-  const auto t0 = std::chrono::steady_clock::now();
-  for (auto _ : state) benchmark::DoNotOptimize(sweep(pool, w, phase++));
-  const auto t1 = std::chrono::steady_clock::now();
-  const double ns =
-      std::chrono::duration<double, std::nano>(t1 - t0).count() /
-      (double(std::max<benchmark::IterationCount>(state.iterations(), 1)) * kPoolSize);
-  state.counters["per_pair"] =
-      benchmark::Counter(double(kPoolSize), benchmark::Counter::kIsIterationInvariantRate |
-                                                benchmark::Counter::kInvert);
-  state.counters["vs_disc_disc"] = g_disc_disc_ns > 0.0 ? ns / g_disc_disc_ns : 0.0;
+  update_poses(pool, phase++, pi_now, pj_now);
+  if (w) sweep(pool, pi_now, pj_now, w);  // the first call of a pair is cold
+  double contact_ns = 0.0, pose_ns = 0.0;
+  for (auto _ : state) {
+    const auto t0 = Clock::now();
+    update_poses(pool, phase++, pi_now, pj_now);
+    const auto t1 = Clock::now();
+    benchmark::DoNotOptimize(sweep(pool, pi_now, pj_now, w));
+    const auto t2 = Clock::now();
+    pose_ns += ns_between(t0, t1);
+    contact_ns += ns_between(t1, t2);
+    state.SetIterationTime(1e-9 * ns_between(t1, t2));
+  }
+  const double calls =
+      double(std::max<benchmark::IterationCount>(state.iterations(), 1)) * kPoolSize;
+  state.counters["per_pair_ns"] = contact_ns / calls;
+  state.counters["pose_per_body_ns"] = pose_ns / (2.0 * calls);
+  state.counters["vs_disc_disc"] = g_disc_disc_ns > 0.0 ? contact_ns / calls / g_disc_disc_ns : 0.0;
 }
 
 template <class SI, class SJ>
@@ -157,7 +194,8 @@ void register_pair(const char* name, std::uint64_t seed) {
   for (bool warm : {false, true}) {
     const std::string full = std::string("contact/") + name + (warm ? "/warm" : "/cold");
     benchmark::RegisterBenchmark(
-        full.c_str(), [warm, seed](benchmark::State& s) { bm_contact<SI, SJ>(s, warm, seed); });
+        full.c_str(), [warm, seed](benchmark::State& s) { bm_contact<SI, SJ>(s, warm, seed); })
+        ->UseManualTime();
   }
 }
 
@@ -166,9 +204,12 @@ void register_pair(const char* name, std::uint64_t seed) {
 int main(int argc, char** argv) {
   {
     const Pool<Disc, Disc> pool = make_pool<Disc, Disc>(1);
-    g_disc_disc_ns = time_per_pair_ns(pool, nullptr, 400);
-    std::printf("disc-disc baseline: %.2f ns per contact (min of 5 x 400 sweeps of %zu pairs)\n",
-                g_disc_disc_ns, kPoolSize);
+    std::vector<WarmStart> warm(kPoolSize);
+    g_disc_disc_ns = time_per_pair_ns(pool, warm.data(), 400);
+    std::printf(
+        "disc-disc baseline (warm start passed): %.2f ns per contact (min of 5 x 400 sweeps of "
+        "%zu pairs)\n",
+        g_disc_disc_ns, kPoolSize);
   }
   register_pair<Disc, Disc>("disc-disc", 1);
   register_pair<Disc, Ellipse>("disc-ellipse", 2);

@@ -54,7 +54,7 @@ X_LABEL = r"rescaled time $\langle\dot\gamma\rangle\, t$  (reversal at 0)"
 SERIES_COLUMNS = ["t", "strain", "shear_rate", "sigma", "pressure_top", "pressure_bottom", "phi",
                   "Z", "theta_deg", "theta_mean_deg", "S2", "max_overlap", "mean_overlap", "dt",
                   "phase", "rescaled_time"]
-TIMESERIES_FIGSIZE = (7.0, 4.6)
+TIMESERIES_FIGSIZE = (6.4, 4.4)  # axes part; the legend goes to the right
 DPI = 130
 
 
@@ -266,14 +266,22 @@ def read_frames(path):
 # Shared drawing helpers
 
 
+def short_number(text):
+    """A scene value as written by shearjam (17 digits) shortened for a title: 0.85, not 0.8499..."""
+    try:
+        return f"{float(text):.4g}"
+    except ValueError:
+        return text
+
+
 def scene_title(scene, quantity):
     parts = []
     if "shape" in scene:
         parts.append(scene["shape"])
     if "aspect_ratio" in scene:
-        parts.append(rf"$\alpha = {scene['aspect_ratio']}$")
+        parts.append(rf"$\alpha = {short_number(scene['aspect_ratio'])}$")
     if "phi" in scene:
-        parts.append(rf"$\phi = {scene['phi']}$")
+        parts.append(rf"$\phi = {short_number(scene['phi'])}$")
     return quantity + (" — " + ", ".join(parts) if parts else "")
 
 
@@ -342,11 +350,10 @@ def finish(fig, ax, realizations, path, extra_handles=()):
     for handle, label in extra_handles:
         handles.append(handle)
         labels.append(label)
-    ax.legend(handles, labels, fontsize=7, ncol=2 if len(labels) > 6 else 1, framealpha=0.85,
-              loc="best")
+    ax.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              borderaxespad=0.0, frameon=False, ncol=2 if len(labels) > 24 else 1)
     ax.margins(x=0.01)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     print(f"plot_run: wrote {path}")
 
@@ -378,20 +385,24 @@ def figure_strain(realizations, scene, out_dir):
     plot_series(ax, realizations, "strain")
     ax.set_ylabel(r"strain $\gamma$")
     ax.set_title(scene_title(scene, r"Strain $\gamma$"), fontsize=10)
-    all_x = np.concatenate([r["series"]["x"] for r in realizations])
-    all_y = np.concatenate([r["series"]["strain"] for r in realizations])
-    ok = np.isfinite(all_x) & np.isfinite(all_y)
+    x = np.concatenate([r["series"]["x"] for r in realizations])
+    y = np.concatenate([r["series"]["strain"] for r in realizations])
+    phase = np.concatenate([r["series"]["phase"] for r in realizations])
+    ok = np.isfinite(x) & np.isfinite(y)
     if ok.any():
-        x_lo, x_hi = float(all_x[ok].min()), float(all_x[ok].max())
-        y_lo, y_hi = float(all_y[ok].min()), float(all_y[ok].max())
+        y_lo, y_hi = float(y[ok].min()), float(y[ok].max())
         y_span = max(y_hi - y_lo, 1e-12)
         ax.set_ylim(y_lo - 0.05 * y_span, y_hi + 0.12 * y_span)
-        if x_lo < 0.0:  # slope +1 before the reversal, below the rising curves
-            size = min(0.25 * -x_lo, 0.3 * y_span)
-            slope_triangle(ax, x_lo + 0.55 * -x_lo, y_lo + 0.02 * y_span, size, +1, "slope 1")
-        if x_hi > 0.0:  # slope -1 after the reversal
-            size = min(0.3 * x_hi, 0.3 * y_span)
-            slope_triangle(ax, 0.25 * x_hi, y_lo + 0.02 * y_span, size, -1, "slope -1")
+        forward = ok & (phase == PHASE_FORWARD)
+        if forward.any():  # slope +1 before the reversal, below the rising curves
+            lo, hi = float(x[forward].min()), float(x[forward].max())
+            size = min(0.25 * (hi - lo), 0.3 * y_span)
+            slope_triangle(ax, lo + 0.55 * (hi - lo), y_lo + 0.02 * y_span, size, +1, "slope 1")
+        backward = ok & (phase == PHASE_REVERSED)
+        if backward.any():  # slope -1 after the reversal
+            lo, hi = float(x[backward].min()), float(x[backward].max())
+            size = min(0.3 * (hi - lo), 0.3 * y_span)
+            slope_triangle(ax, lo + 0.25 * (hi - lo), y_lo + 0.02 * y_span, size, -1, "slope -1")
     finish(fig, ax, realizations, os.path.join(out_dir, "strain.png"))
 
 
@@ -573,8 +584,7 @@ def draw_configuration(frame, real, scene, what, path):
     title = (f"{what} ({phase}), realization {real['index']:03d}: "
              f"t = {frame['time']:.4g}, strain $\\gamma$ = {frame['strain']:.3g}")
     ax.set_title(scene_title(scene, title), fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     print(f"plot_run: wrote {path}")
 

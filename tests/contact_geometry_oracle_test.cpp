@@ -27,7 +27,6 @@ inline ContactGeometry contact(const Ellipse& si, const Pose& pi, const Disc& sj
   std::swap(g.point_i, g.point_j);
   std::swap(g.radius_i, g.radius_j);
   g.normal = -g.normal;
-  g.normal_angle = std::atan2(g.normal.y(), g.normal.x());
   return g;
 }
 }  // namespace shearjam
@@ -65,6 +64,15 @@ S make_shape(double a, double alpha) {
 
 double angle_diff(double x, double y) { return std::abs(std::remainder(x - y, 2.0 * pi)); }
 
+/// The angle of the contact normal, in (-pi, pi].
+double angle_of(const ContactGeometry& g) { return std::atan2(g.normal.y(), g.normal.x()); }
+
+/// The pose rotated to angle theta (keeps its axis in step with theta).
+Pose turned(Pose p, double theta) {
+  p.set_theta(theta);
+  return p;
+}
+
 /// Smallest radius of curvature of a shape (a tip of an ellipse, a cap of a spherocylinder).
 template <class S>
 double min_curvature_radius(const S& s) {
@@ -92,7 +100,7 @@ void print(const char* what, const Config<SI, SJ>& c, const ContactGeometry& g,
       "  solver s=%.17g angle=%.17g   oracle s=%.17g angle=%.17g unique=%d\n",
       what, std::string(SI::name).c_str(), c.si.length(), c.si.width(), c.pi.centre.x(),
       c.pi.centre.y(), c.pi.theta, std::string(SJ::name).c_str(), c.sj.length(), c.sj.width(),
-      c.pj.centre.x(), c.pj.centre.y(), c.pj.theta, g.signed_distance, g.normal_angle,
+      c.pj.centre.x(), c.pj.centre.y(), c.pj.theta, g.signed_distance, angle_of(g),
       o.signed_distance, o.normal_angle, int(o.unique));
 }
 
@@ -134,9 +142,8 @@ class ContactGeometryOracle : public ::testing::Test {
   /// Compares with the oracle; returns false (and prints) on disagreement.
   bool agrees(const C& c, const ContactGeometry& g, const OracleResult& o, const char* what) {
     const bool ok_s = std::abs(g.signed_distance - o.signed_distance) <= 1e-10 * c.wmin();
-    const bool ok_n = !o.unique || angle_diff(g.normal_angle, o.normal_angle) <= 1e-7;
-    const bool ok_v = std::abs(g.normal.norm() - 1.0) < 1e-12 &&
-                      angle_diff(std::atan2(g.normal.y(), g.normal.x()), g.normal_angle) < 1e-12;
+    const bool ok_n = !o.unique || angle_diff(angle_of(g), o.normal_angle) <= 1e-7;
+    const bool ok_v = std::abs(g.normal.norm() - 1.0) < 1e-12;
     if (!(ok_s && ok_n && ok_v)) print(what, c, g, o);
     return ok_s && ok_n && ok_v;
   }
@@ -189,14 +196,14 @@ TYPED_TEST(ContactGeometryOracle, AgreesWithTheOracleTipToTip) {
     const double q = k % 2 ? std::pow(10.0, this->uniform(-12.0, std::log10(0.5)))
                            : -this->uniform(0.0, 0.5) / rho;
     const double tilt = k % 4 < 2 ? 0.0 : this->uniform(-1e-3, 1e-3);
-    c.pj.theta = c.pi.theta + (k % 3 == 0 ? pi : 0.0) + tilt;
+    c.pj.set_theta(c.pi.theta + (k % 3 == 0 ? pi : 0.0) + tilt);
     c.pj.centre = c.pi.centre + (0.5 * (c.si.length() + c.sj.length()) - q * rho) * e;
     cases.push_back(c);
     if (tilt == 0.0) {
       // aligned tips: the signed distance is exact and the normal is the axis
       const ContactGeometry g = this->solve(c);
       EXPECT_NEAR(g.signed_distance, -q * rho, 1e-10 * c.wmin() + 1e-15);
-      EXPECT_LT(angle_diff(g.normal_angle, c.pi.theta), 1e-7);
+      EXPECT_LT(angle_diff(angle_of(g), c.pi.theta), 1e-7);
     }
   }
   this->check_cases(cases, "tip to tip");
@@ -208,7 +215,7 @@ TYPED_TEST(ContactGeometryOracle, AgreesWithTheOracleTipToFlank) {
   for (int k = 0; k < 400; ++k) {
     Cf c = this->random_config();
     const Vec2 e = unit(c.pi.theta);
-    c.pj.theta = c.pi.theta + 0.5 * pi + this->uniform(-1e-3, 1e-3) * (k % 2);
+    c.pj.set_theta(c.pi.theta + 0.5 * pi + this->uniform(-1e-3, 1e-3) * (k % 2));
     const double along = this->uniform(-0.45, 0.45) * (c.sj.length() - c.sj.width());
     const double s = this->uniform(-0.1 * c.wmin(), 0.5);
     c.pj.centre =
@@ -225,7 +232,7 @@ TYPED_TEST(ContactGeometryOracle, AgreesWithTheOracleOnNearParallelFlanks) {
   for (int k = 0; k < 600; ++k) {
     Cf c = this->random_config();
     const Vec2 e = unit(c.pi.theta);
-    c.pj.theta = c.pi.theta + tilts[k % 6] + (k % 12 < 6 ? 0.0 : pi);
+    c.pj.set_theta(c.pi.theta + tilts[k % 6] + (k % 12 < 6 ? 0.0 : pi));
     const double along = this->uniform(-0.5, 0.5) * std::min(c.si.length(), c.sj.length());
     const double s = this->uniform(-0.1 * c.wmin(), 0.5);
     c.pj.centre = c.pi.centre + (0.5 * (c.si.width() + c.sj.width()) + s) * perp(e) + along * e;
@@ -239,7 +246,7 @@ TYPED_TEST(ContactGeometryOracle, AgreesWithTheOracleWhenCrossed) {
   std::vector<Cf> cases;
   for (int k = 0; k < 400; ++k) {
     Cf c = this->random_config();
-    c.pj.theta = c.pi.theta + 0.5 * pi + this->uniform(-0.3, 0.3);
+    c.pj.set_theta(c.pi.theta + 0.5 * pi + this->uniform(-0.3, 0.3));
     c.pj.centre = c.pi.centre + this->uniform(0.0, 0.3) * c.wmin() * unit(this->uniform(-pi, pi));
     cases.push_back(c);
   }
@@ -288,7 +295,7 @@ TYPED_TEST(ContactGeometryOracle, ConcentricBodiesGiveAFiniteAnswer) {
     const ContactGeometry g = this->solve(c);
     const OracleResult o = oracle_contact(c.si, c.pi, c.sj, c.pj, 4096);
     EXPECT_TRUE(std::isfinite(g.signed_distance) && std::isfinite(g.contact_point.x()) &&
-                std::isfinite(g.normal_angle));
+                std::isfinite(g.normal.x()) && std::isfinite(g.normal.y()));
     EXPECT_TRUE(this->agrees(c, g, o, "concentric"));
   }
 }
@@ -301,7 +308,7 @@ TYPED_TEST(ContactGeometryOracle, SwappingParticlesFlipsTheNormal) {
     const ContactGeometry g = contact(c.si, c.pi, c.sj, c.pj);
     const ContactGeometry h = contact(c.sj, c.pj, c.si, c.pi);
     ASSERT_NEAR(g.signed_distance, h.signed_distance, 1e-12 * c.lmax());
-    ASSERT_LT(angle_diff(g.normal_angle, h.normal_angle + pi), 1e-9);
+    ASSERT_LT(angle_diff(angle_of(g), angle_of(h) + pi), 1e-9);
     ASSERT_LT((g.contact_point - h.contact_point).norm(), 1e-9 * c.lmax());
     ASSERT_LT((g.point_i - h.point_j).norm(), 1e-9 * c.lmax());
     ASSERT_TRUE(g.radius_i == h.radius_j ||
@@ -336,7 +343,7 @@ TYPED_TEST(ContactGeometryOracle, InvariantUnderGlobalRotationTranslationAndPeri
       d.pj = Pose{m.R * c.pj.centre + m.t, c.pj.theta + m.dtheta};
       const ContactGeometry h = this->solve(d);
       ASSERT_NEAR(h.signed_distance, g.signed_distance, 1e-12 * c.lmax() * (1.0 + m.t.norm()));
-      ASSERT_LT(angle_diff(h.normal_angle, g.normal_angle + m.dtheta), 1e-9);
+      ASSERT_LT(angle_diff(angle_of(h), angle_of(g) + m.dtheta), 1e-9);
       ASSERT_LT((h.contact_point - (m.R * g.contact_point + m.t)).norm(), 1e-9 * c.lmax());
     }
   }
@@ -349,11 +356,11 @@ TYPED_TEST(ContactGeometryOracle, InvariantUnderThetaPlusPi) {
     const ContactGeometry g = this->solve(c);
     for (int which = 1; which <= 3; ++which) {
       Cf d = c;
-      if (which & 1) d.pi.theta += pi;
-      if (which & 2) d.pj.theta -= pi;
+      if (which & 1) d.pi.set_theta(c.pi.theta + pi);
+      if (which & 2) d.pj.set_theta(c.pj.theta - pi);
       const ContactGeometry h = this->solve(d);
       ASSERT_NEAR(h.signed_distance, g.signed_distance, 1e-12 * c.lmax());
-      ASSERT_LT(angle_diff(h.normal_angle, g.normal_angle), 1e-9);
+      ASSERT_LT(angle_diff(angle_of(h), angle_of(g)), 1e-9);
       ASSERT_LT((h.contact_point - g.contact_point).norm(), 1e-9 * c.lmax());
     }
   }
@@ -404,8 +411,8 @@ TYPED_TEST(ContactGeometryOracle, ForcesAndTorquesAreMinusTheEnergyGradient) {
       Pose& mm = q < 3 ? m.pi : m.pj;
       const int axis = q % 3;
       if (axis == 2) {
-        pp.theta += eps;
-        mm.theta -= eps;
+        pp.set_theta(pp.theta + eps);
+        mm.set_theta(mm.theta - eps);
       } else {
         pp.centre[axis] += eps;
         mm.centre[axis] -= eps;
@@ -416,7 +423,7 @@ TYPED_TEST(ContactGeometryOracle, ForcesAndTorquesAreMinusTheEnergyGradient) {
     for (double x : analytic) scale = std::max(scale, std::abs(x));
     for (int q = 0; q < 6; ++q)
       ASSERT_NEAR(numeric[q], analytic[q], 1e-6 * scale)
-          << "component " << q << ", overlap " << delta << ", normal " << g.normal_angle << ", "
+          << "component " << q << ", overlap " << delta << ", normal " << angle_of(g) << ", "
           << TI::name << " (" << c.si.length() << "," << c.si.width() << ") at "
           << c.pi.centre.transpose() << " " << c.pi.theta << " / " << TJ::name << " ("
           << c.sj.length() << "," << c.sj.width() << ") at " << c.pj.centre.transpose() << " "
@@ -438,14 +445,14 @@ TYPED_TEST(ContactGeometryOracle, WarmStartedCallsMatchColdCallsAlongSlowTraject
       const double t = 0.01 * step;
       Cf c = c0;
       c.pj.centre += amp * std::sin(w1 * t);
-      c.pj.theta += th_amp * std::sin(1.3 * t);
-      c.pi.theta -= 0.5 * th_amp * std::sin(0.7 * t);
+      c.pj.set_theta(c0.pj.theta + th_amp * std::sin(1.3 * t));
+      c.pi.set_theta(c0.pi.theta - 0.5 * th_amp * std::sin(0.7 * t));
       const ContactGeometry gw = this->solve(c, &warm);
       const ContactGeometry gc = this->solve(c);
       ASSERT_TRUE(warm.valid);
-      ASSERT_EQ(warm.normal_angle, gw.normal_angle);
+      ASSERT_TRUE(warm.normal() == gw.normal);
       ASSERT_NEAR(gw.signed_distance, gc.signed_distance, 1e-12 * c.lmax());
-      ASSERT_LT(angle_diff(gw.normal_angle, gc.normal_angle), 1e-9)
+      ASSERT_LT(angle_diff(angle_of(gw), angle_of(gc)), 1e-9)
           << "trajectory " << traj << " step " << step;
       ASSERT_LT((gw.contact_point - gc.contact_point).norm(), 1e-9 * c.lmax());
     }
@@ -456,8 +463,9 @@ TYPED_TEST(ContactGeometryOracle, WarmStartFromABadAngleStillGivesTheRightAnswer
   int failures = 0;
   for (int k = 0; k < 3000; ++k) {
     const auto [c, o] = this->random_in_range(256);
-    WarmStart warm{this->uniform(-pi, pi), true};
-    if (k % 3 == 0) warm.normal_angle = o.normal_angle + pi;  // the worst: exactly backwards
+    WarmStart warm;
+    // the worst (k % 3 == 0): exactly backwards
+    warm.store(unit(k % 3 == 0 ? o.normal_angle + pi : this->uniform(-pi, pi)));
     if (!this->agrees(c, this->solve(c, &warm), o, "bad warm start") && ++failures > 10) break;
   }
   EXPECT_EQ(failures, 0);

@@ -32,7 +32,7 @@ TEST(StressControl, WithoutParticlesTheShearRateIsSigmaOverEta) {
   System sys(Particles<Disc, StokesDrag>{}, walls, Hookean({1e3}), hydro, prm, stress(0.7));
   const double H = 10.0;
   Simulation<Disc, Hookean, StokesDrag, Walls, Euler> sim(std::move(sys), {0.0, H},
-                                                           IntegratorSettings{.dt = 0.25});
+                                                          IntegratorSettings{.dt = 0.25});
   const EvaluationRecord& rec = sim.evaluate_now();
   EXPECT_EQ(rec.shear_rate, 0.7 / 2.5);
   sim.advance_to(2.0);
@@ -61,8 +61,8 @@ Vec2 brute_force_top_wall_force(const Sim& sim) {
 
 TEST(StressControl, TopWallForceBalanceHoldsToRoundOff) {
   auto sim = walled_scene<Ellipse, Ellipse, CashKarp54>(
-      60, 2.0, 0.4, 11, pressure(0.05, 1.0), IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-7,
-                                                                 .rel_tol = 1e-7});
+      60, 2.0, 0.4, 11, pressure(0.05, 1.0),
+      IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-7, .rel_tol = 1e-7});
   sim.advance_to(60.0);  // compress until the particles press on the walls
   sim.set_driving(stress(0.2));
   const double L = sim.system().boundary().length();
@@ -76,17 +76,17 @@ TEST(StressControl, TopWallForceBalanceHoldsToRoundOff) {
     EXPECT_NEAR(rec.force_top.y(), f.y(), 1e-12 * (f.norm() + 1.0));
     // The closure: sigma L + F_x - eta gammadot L = 0 up to the rounding of its own terms.
     const double residual = 0.2 * L + rec.force_top.x() - 1.0 * rec.shear_rate * L;
-    EXPECT_LE(std::abs(residual), 8 * std::numeric_limits<double>::epsilon() *
-                                      (0.2 * L + std::abs(rec.force_top.x())));
+    EXPECT_LE(std::abs(residual),
+              8 * std::numeric_limits<double>::epsilon() * (0.2 * L + std::abs(rec.force_top.x())));
     loaded += std::abs(f.x()) > 0.0 ? 1 : 0;
   }
   EXPECT_GE(loaded, 8) << "the particles hardly touch the top wall: the test is nearly vacuous";
 }
 
 TEST(StressControl, JammedPackingArrestsWithoutStallingTheStepper) {
-  auto sim = walled_scene<Disc, Disc, Dopri5>(40, 1.0, 0.4, 5, pressure(0.0, 1.0),
-                                              IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-8,
-                                                                 .rel_tol = 1e-8});
+  auto sim = walled_scene<Disc, Disc, Dopri5>(
+      40, 1.0, 0.4, 5, pressure(0.0, 1.0),
+      IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-8, .rel_tol = 1e-8});
   sim.advance_to(200.0);  // compress at P = 1, k = 1e3 P, no shear: a jammed packing
   auto obs = measure(sim, {});
   ASSERT_GT(obs.phi, 0.8) << "the packing did not compress";
@@ -195,8 +195,8 @@ TEST(Reversal, FlippingSigmaRestartsTheFsalStepperExactly) {
 TEST(Determinism, TheSameSeedGivesABitIdenticalTimeSeries) {
   auto run = [] {
     auto sim = walled_scene<Ellipse, Ellipse, CashKarp54>(
-        60, 3.0, 0.4, 99, pressure(0.1, 1.0), IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-7,
-                                                                  .rel_tol = 1e-7});
+        60, 3.0, 0.4, 99, pressure(0.1, 1.0),
+        IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-7, .rel_tol = 1e-7});
     std::vector<double> series;
     for (int k = 1; k <= 20; ++k) {
       sim.advance_to(0.25 * k);
@@ -210,9 +210,10 @@ TEST(Determinism, TheSameSeedGivesABitIdenticalTimeSeries) {
   EXPECT_EQ(0, std::memcmp(first.data(), second.data(), first.size() * sizeof(double)));
 }
 
-// ---- convergence order ---------------------------------------------------------------------------
-// A small smooth scene: three ellipses in unbounded shear, two of them overlapping softly for the
-// whole window (Hookean contacts are smooth while they persist).
+// ---- convergence order
+// --------------------------------------------------------------------------- A small smooth scene:
+// three ellipses in unbounded shear, two of them overlapping softly for the whole window (Hookean
+// contacts are smooth while they persist).
 using SmoothSystem = OverdampedSystem<Ellipse, Hookean, StokesDrag, Unbounded>;
 
 SmoothSystem smooth_system() {
@@ -301,12 +302,10 @@ TEST(ConvergenceOrder, CashKarpAndDormandPrinceStepsAreFifthOrder) {
 
 template <class Integrator>
 void expect_error_follows_tolerance() {
-  const double e_loose = distance(run_smooth<Integrator>({.dt = 1e-3, .abs_tol = 1e-6,
-                                                           .rel_tol = 1e-6}),
-                                  smooth_reference());
-  const double e_tight = distance(run_smooth<Integrator>({.dt = 1e-3, .abs_tol = 1e-8,
-                                                           .rel_tol = 1e-8}),
-                                  smooth_reference());
+  const double e_loose = distance(
+      run_smooth<Integrator>({.dt = 1e-3, .abs_tol = 1e-6, .rel_tol = 1e-6}), smooth_reference());
+  const double e_tight = distance(
+      run_smooth<Integrator>({.dt = 1e-3, .abs_tol = 1e-8, .rel_tol = 1e-8}), smooth_reference());
   EXPECT_LT(e_loose, 1e-5);
   EXPECT_LT(e_tight, e_loose / 10.0);
 }

@@ -34,6 +34,9 @@ SC random_sc(std::mt19937_64& rng, double alpha_min = 1.0) {
   return SC(a, a / (alpha_min + (5.0 - alpha_min) * U(rng)));
 }
 
+/// The angle of the contact normal, in (-pi, pi].
+double angle_of(const ContactGeometry& g) { return std::atan2(g.normal.y(), g.normal.x()); }
+
 double angle_between(const Vec2& u, const Vec2& v) {
   return std::abs(std::atan2(cross(u, v), u.dot(v)));
 }
@@ -43,7 +46,6 @@ void expect_consistent(const ContactGeometry& g, double tol = 1e-12) {
   EXPECT_NEAR(g.normal.norm(), 1.0, 1e-14);
   EXPECT_LT((g.point_j - g.point_i - g.signed_distance * g.normal).norm(), tol);
   EXPECT_LT((g.contact_point - 0.5 * (g.point_i + g.point_j)).norm(), tol);
-  EXPECT_NEAR(g.normal_angle, std::atan2(g.normal.y(), g.normal.x()), 1e-15);
 }
 
 // ---- independent brute force: maximise f(phi) = n.r - h_i(n) - h_j(n) over the normal angle ----
@@ -171,6 +173,76 @@ TEST(SpherocylinderContact, TipToTipAlongTheAxisIsCentreDistanceMinusHalfLengths
   }
 }
 
+// Regression: ContactGeometryOracle/3.AgreesWithTheOracleTipToTip. theta_j = theta_i + pi leaves
+// sin g = e_i x e_j ~ 1e-16, which made the parallelogram (crossed-segment) test pass on round-off:
+// the bodies came back "crossed" with s = -(r_i + r_j) = -0.3028 and a normal across the axis.
+TEST(SpherocylinderContact, CollinearOppositeTipsOverlapAlongTheAxisNotAcrossIt) {
+  const SC si(0.64079936263821069, 0.39456302459126374);
+  const SC sj(1.0210096382348384, 0.21100214062028241);
+  const Pose pi_ = pose(-1.7247360596528043, -0.8734414053294397, 0.57634848124959959);
+  const Pose pj = pose(-1.0285586323633087, -0.42095255743231885, 3.7179411348393927);
+  // Exact aligned-tip answer: centre distance minus the two half lengths.
+  const double expected = (pj.centre - pi_.centre).norm() - 0.5 * (si.a + sj.a);
+  ASSERT_NEAR(expected, -5.98e-4, 1e-6);
+  for (bool swap : {false, true}) {
+    const ContactGeometry g = swap ? contact(sj, pj, si, pi_) : contact(si, pi_, sj, pj);
+    EXPECT_NEAR(g.signed_distance, expected, 1e-14) << swap;
+    EXPECT_LT(angle_between(swap ? Vec2(-g.normal) : g.normal, pi_.axis), 1e-7) << swap;
+    EXPECT_EQ(g.radius_i, swap ? sj.cap_radius() : si.cap_radius());
+    expect_consistent(g);
+  }
+  // The same along the other axis directions and with small tilts: tips meet end to end.
+  for (double tilt : {0.0, 1e-15, -1e-12, 1e-9}) {
+    for (double th : {0.0, 0.3, 1.0, 2.0, -2.5}) {
+      for (double flip : {pi, -pi, 3.0 * pi}) {
+        const Pose a = pose(0.7, -0.2, th);
+        const Pose b{a.centre + (0.5 * (si.a + sj.a) - 1e-3) * a.axis, th + flip + tilt};
+        const ContactGeometry g = contact(si, a, sj, b);
+        EXPECT_NEAR(g.signed_distance, -1e-3, 1e-9) << th << " " << flip << " " << tilt;
+        EXPECT_LT(angle_between(g.normal, a.axis), 1e-6) << th << " " << flip << " " << tilt;
+      }
+    }
+  }
+}
+
+TEST(SpherocylinderContact, FlankRadiusOfCurvatureAgreesWithTheShapeUnderOneTolerance) {
+  // Antiparallel flanks built from theta + pi: n.e_j is a few eps, not 0. The pair routine and
+  // Spherocylinder::radius_of_curvature must both call it a flank (one shared tolerance).
+  const SC si(1.0, 0.2), sj(1.4, 0.3);
+  int flank_hits = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double theta = -3.0 + 0.03 * k;
+    const Pose pi_ = pose(0.0, 0.0, theta);
+    // j shifted along the axis both ways, so either body can carry the flank normal
+    const double along = k % 2 ? 0.1 : -0.5;
+    const Pose pj{along * pi_.axis + 0.24 * perp(pi_.axis), theta + pi};
+    const ContactGeometry g = contact(si, pi_, sj, pj);
+    EXPECT_EQ(g.radius_i, si.radius_of_curvature(g.normal, pi_.theta)) << theta;
+    EXPECT_EQ(g.radius_j, sj.radius_of_curvature(-g.normal, pj.theta)) << theta;
+    EXPECT_EQ(g.radius_i, infinity) << theta;
+    EXPECT_EQ(g.radius_j, infinity) << theta;
+    flank_hits += g.normal.dot(pj.axis) != 0.0 || g.normal.dot(pi_.axis) != 0.0;
+  }
+  EXPECT_GT(flank_hits, 0);  // at least one case really has n.e_j != 0
+  EXPECT_EQ(SC(1.0, 1.0).radius_of_curvature(Vec2{0.0, 1.0}, 0.0), 0.5);  // a = b: no flank
+}
+
+TEST(Pose, CachesTheUnitAxisOfItsAngle) {
+  const Pose origin{};
+  EXPECT_EQ(origin.centre, Vec2(0.0, 0.0));
+  EXPECT_EQ(origin.theta, 0.0);
+  EXPECT_EQ(origin.axis, Vec2(1.0, 0.0));
+  for (double th : {0.0, 0.4, -2.0, pi, 7.5}) {
+    Pose p{Vec2{1.0, 2.0}, th};
+    EXPECT_EQ(p.axis, unit(th));
+    p.set_theta(th + 1.0);
+    EXPECT_EQ(p.theta, th + 1.0);
+    EXPECT_EQ(p.axis, unit(th + 1.0));
+    const Pose q = {{3.0, 4.0}, th};  // copy-list-initialisation, as hosts return poses
+    EXPECT_EQ(q.axis, unit(th));
+  }
+}
+
 TEST(SpherocylinderContact, ParallelFlanksGapIsAxisDistanceMinusHalfWidths) {
   const SC si(1.0, 0.2), sj(1.4, 0.3);
   const double theta = 0.3;
@@ -248,8 +320,7 @@ TEST(SpherocylinderContact, CrossedAtAnAngleMatchesTheParallelogramFormula) {
     const OracleResult o = oracle(a, pi_, b, pj);
     EXPECT_NEAR(g.signed_distance, (double)o.signed_distance, 1e-10 * std::min(a.b, b.b)) << k;
     if (o.unique) {
-      EXPECT_LT(std::abs(std::remainder(g.normal_angle - (double)o.normal_angle, 2 * pi)), 1e-7)
-          << k;
+      EXPECT_LT(std::abs(std::remainder(angle_of(g) - (double)o.normal_angle, 2 * pi)), 1e-7) << k;
     }
     expect_consistent(g, 1e-12);
   }
@@ -429,7 +500,7 @@ void expect_force_is_minus_gradient(const SI& si, const Pose& pi_, const SJ& sj,
       const int c = q % 3;
       if (c == 0) p.centre.x() += eps;
       if (c == 1) p.centre.y() += eps;
-      if (c == 2) p.theta += eps;
+      if (c == 2) p.set_theta(p.theta + eps);
       return energy(si, a, sj, b);
     };
     numeric[q] = -(shifted(h) - shifted(-h)) / (2 * h);
@@ -497,7 +568,7 @@ TEST(SpherocylinderContact, MatchesBruteForceOnRandomNearContactPairs) {
                          << (double)o.signed_distance;
     if (o.unique) {
       ++unique;
-      const double en = std::abs(std::remainder(g.normal_angle - (double)o.normal_angle, 2 * pi));
+      const double en = std::abs(std::remainder(angle_of(g) - (double)o.normal_angle, 2 * pi));
       worst_n = std::max(worst_n, en);
       ASSERT_LT(en, 1e-7) << "pair " << k;
     }
@@ -528,8 +599,7 @@ TEST(SpherocylinderContact, MatchesBruteForceOnDeepOverlapsOfDisjointSegments) {
     ASSERT_LT(std::abs(g.signed_distance - (double)o.signed_distance), 1e-10 * bmin) << k;
     if (o.unique) {
       ++unique;
-      ASSERT_LT(std::abs(std::remainder(g.normal_angle - (double)o.normal_angle, 2 * pi)), 1e-7)
-          << k;
+      ASSERT_LT(std::abs(std::remainder(angle_of(g) - (double)o.normal_angle, 2 * pi)), 1e-7) << k;
     }
     expect_consistent(g);
   }
@@ -551,7 +621,7 @@ TEST(SpherocylinderContact, MatchesTheSharedOracleFromGapsToCrossedSegments) {
     const auto o = shearjam::testing::oracle_contact(a, pi_, b, pj);
     ASSERT_LT(std::abs(g.signed_distance - o.signed_distance), 1e-10 * bmin) << k;
     if (o.unique) {
-      ASSERT_LT(std::abs(std::remainder(g.normal_angle - o.normal_angle, 2 * pi)), 1e-7) << k;
+      ASSERT_LT(std::abs(std::remainder(angle_of(g) - o.normal_angle, 2 * pi)), 1e-7) << k;
     }
   }
   for (int k = 0; k < 1000; ++k) {
@@ -564,7 +634,7 @@ TEST(SpherocylinderContact, MatchesTheSharedOracleFromGapsToCrossedSegments) {
     ASSERT_LT(std::abs(g.signed_distance - o.signed_distance), 1e-10 * std::min(d.diameter, b.b))
         << k;
     if (o.unique) {
-      ASSERT_LT(std::abs(std::remainder(g.normal_angle - o.normal_angle, 2 * pi)), 1e-7) << k;
+      ASSERT_LT(std::abs(std::remainder(angle_of(g) - o.normal_angle, 2 * pi)), 1e-7) << k;
     }
   }
 }

@@ -1,6 +1,7 @@
 // `shearjam run`: the shear-reversal study on a scene, from preparation to figures.
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <boost/program_options.hpp>
 #include <chrono>
@@ -78,8 +79,8 @@ void write_summary_csv(const RunContext& ctx, const std::vector<RealizationResul
 }
 
 std::string plot_script() {
-  for (const char* p : {SHEARJAM_SOURCE_DIR "/scripts/plot_run.py",
-                        SHEARJAM_INSTALL_DATADIR "/plot_run.py"})
+  for (const char* p :
+       {SHEARJAM_SOURCE_DIR "/scripts/plot_run.py", SHEARJAM_INSTALL_DATADIR "/plot_run.py"})
     if (fs::exists(p)) return p;
   return {};
 }
@@ -90,8 +91,10 @@ void make_figures(const RunContext& ctx) {
     std::cerr << "shearjam run: plot script not found; no figures\n";
     return;
   }
-  const std::string cmd = "python3 '" + script + "' '" + ctx.output.string() + "'" +
-                          (ctx.quiet ? " >/dev/null" : "");
+  // Debian's interpreter carries python3-matplotlib; a python3 earlier on PATH may not.
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd =
+      python + " '" + script + "' '" + ctx.output.string() + "'" + (ctx.quiet ? " >/dev/null" : "");
   if (std::system(cmd.c_str()) != 0)
     std::cerr << "shearjam run: the plot script failed (python3 with matplotlib and numpy is "
                  "needed for figures); the data are complete\n";
@@ -99,11 +102,16 @@ void make_figures(const RunContext& ctx) {
 
 const char* phase_name(int p) {
   switch (p) {
-    case 0: return "preparing";
-    case 1: return "forward";
-    case 2: return "reversed";
-    case 3: return "2nd reversal";
-    case 4: return "done";
+    case 0:
+      return "preparing";
+    case 1:
+      return "forward";
+    case 2:
+      return "reversed";
+    case 3:
+      return "2nd reversal";
+    case 4:
+      return "done";
   }
   return "waiting";
 }
@@ -135,8 +143,9 @@ int run_command(const std::vector<std::string>& args) {
     return 2;
   }
   if (vm.count("help")) {
-    std::cout << opts << "\nScene keys (name = default, meaning):\n" << scene_keys_help()
-              << "\nThe embedded default scene (used without --config):\n" << default_scene_ini;
+    std::cout << opts << "\nScene keys (name = default, meaning):\n"
+              << scene_keys_help() << "\nThe embedded default scene (used without --config):\n"
+              << default_scene_ini;
     return 0;
   }
 
@@ -160,8 +169,8 @@ int run_command(const std::vector<std::string>& args) {
       if (vm.count("config")) {
         read_scene_file(ctx.scene, vm["config"].as<std::string>());
       } else {
-        const auto tmp = fs::temp_directory_path() / ("shearjam-default-" +
-                                                      std::to_string(::getpid()) + ".ini");
+        const auto tmp =
+            fs::temp_directory_path() / ("shearjam-default-" + std::to_string(::getpid()) + ".ini");
         std::ofstream(tmp) << default_scene_ini;
         try {
           read_scene_file(ctx.scene, tmp.string());
@@ -250,15 +259,15 @@ int run_command(const std::vector<std::string>& args) {
             line << " | #" << k << " " << phase_name(ph) << " strain " << status[k].strain.load()
                  << " rate " << status[k].rate.load() << " phi " << status[k].phi.load();
         }
-        const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
-                              .count();
-        std::string text = "\r[" + std::to_string(done) + "/" + std::to_string(n) + " done, " +
-                           std::to_string(static_cast<int>(el)) + " s" +
-                           (done > 0 ? ", about " +
-                                           std::to_string(static_cast<int>(el * (n - done) / done)) +
-                                           " s left"
-                                     : std::string()) +
-                           "]" + line.str();
+        const double el =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::string text =
+            "\r[" + std::to_string(done) + "/" + std::to_string(n) + " done, " +
+            std::to_string(static_cast<int>(el)) + " s" +
+            (done > 0
+                 ? ", about " + std::to_string(static_cast<int>(el * (n - done) / done)) + " s left"
+                 : std::string()) +
+            "]" + line.str();
         if (text.size() > 160) text.resize(160);
         std::cerr << text << "\033[K" << std::flush;
       }
@@ -283,6 +292,15 @@ int run_command(const std::vector<std::string>& args) {
                  "--resume "
               << ctx.output.string() << "\n";
     return 130;
+  }
+  const bool all_bad_input = std::all_of(results.begin(), results.end(),
+                                         [](const RealizationResult& r) { return r.bad_input; });
+  if (all_bad_input && !ctx.resume) {
+    // The scene cannot be run at all: report it like any invalid key and leave nothing behind.
+    std::error_code ec;
+    fs::remove_all(ctx.output, ec);
+    std::cerr << "shearjam run: " << results.front().error << "\n";
+    return 2;
   }
   write_summary_csv(ctx, results);
   write_meta(ctx, *variant, results, wall, failed ? "failed" : "done");

@@ -32,6 +32,7 @@ struct RealizationResult {
   double cpu_seconds = 0.0;
   long steps = 0;
   bool ok = false;
+  bool bad_input = false;  // the scene cannot be run (e.g. its phi cannot be prepared)
   std::string error;
 };
 

@@ -7,6 +7,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <nlohmann/json.hpp>
 #include <policies/boundary/rough_walls.hpp>
 #include <policies/hydro/stokes_drag.hpp>
@@ -16,7 +17,6 @@
 #include <shearjam/protocol/placement.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <shearjam/simulation.hpp>
-#include <iomanip>
 #include <sstream>
 
 #include "run_context.hpp"
@@ -156,6 +156,9 @@ class RealizationRunner {
       write_summary(result.summary, progress);
       result.steps = sim.steps();
       result.ok = true;
+    } catch (const PreparationFailed& e) {
+      result.error = e.what();
+      result.bad_input = true;
     } catch (const ProtocolInterrupted&) {
       result.error = "interrupted (checkpoint written)";
     } catch (const std::exception& e) {
@@ -177,7 +180,8 @@ class RealizationRunner {
     ps.size_min = s.size_min;
     ps.size_max = s.size_max;
     ps.phi_initial = s.phi_initial;
-    ps.box_aspect = s.box_aspect;
+    // box_aspect is L / H of the prepared packing; the placement is taller by phi / phi_initial.
+    ps.box_aspect = s.box_aspect * s.phi_initial / s.phi;
     auto placed = place_between_walls<Shape, WallShape>(ps, rng);
     StokesDrag hydro(StokesDrag::params{s.eta_f});
     Particles<Shape, StokesDrag> particles;
@@ -285,8 +289,7 @@ class RealizationRunner {
       const auto t_end = line.find(',');
       const double t = std::stod(line.substr(0, t_end));
       const auto last = line.rfind(',');
-      out << line.substr(0, last + 1) << (t - p.reversal_time) * std::abs(p.reference_rate)
-          << "\n";
+      out << line.substr(0, last + 1) << (t - p.reversal_time) * std::abs(p.reference_rate) << "\n";
     }
     in.close();
     const auto tmp = dir_ / "timeseries.csv.tmp";

@@ -17,19 +17,22 @@ template <ShapePolicy Shape, ContactLawPolicy ContactLaw, HydrodynamicsPolicy Hy
 class Simulation {
  public:
   // ---- the table of contents of a run --------------------------------------------------------
-  using shape_type = Shape;                                 // flowing particles
-  using contact_law_type = ContactLaw;                      // overlap -> normal force
-  using hydrodynamics_type = Hydrodynamics;                 // forces -> velocities
-  using boundary_type = Boundary;                           // walls (or none), periodic in x
-  using wall_shape_type = typename Boundary::wall_shape;    // shape of the wall particles
-  using integrator_type = Integrator;                       // odeint stepper policy
+  using shape_type = Shape;                               // flowing particles
+  using contact_law_type = ContactLaw;                    // overlap -> normal force
+  using hydrodynamics_type = Hydrodynamics;               // forces -> velocities
+  using boundary_type = Boundary;                         // walls (or none), periodic in x
+  using wall_shape_type = typename Boundary::wall_shape;  // shape of the wall particles
+  using integrator_type = Integrator;                     // odeint stepper policy
   using system_type = OverdampedSystem<Shape, ContactLaw, Hydrodynamics, Boundary>;
   using particles_type = typename system_type::particles_type;
-  using stepping_type = typename Integrator::stepping;      // one accepted step at a time
-  using state_type = shearjam::state_type;                  // flat (x, y, theta)... (+ walls)
+  using stepping_type = typename Integrator::stepping;  // one accepted step at a time
+  using state_type = shearjam::state_type;              // flat (x, y, theta)... (+ walls)
 
   Simulation(system_type system, state_type x0, IntegratorSettings settings, double t0 = 0.0)
-      : system_(std::move(system)), x_(std::move(x0)), t_(t0), stepping_(settings),
+      : system_(std::move(system)),
+        x_(std::move(x0)),
+        t_(t0),
+        stepping_(settings),
         settings_(settings) {
     if (x_.size() != system_.state_size())
       throw std::invalid_argument("initial state has the wrong size");

@@ -34,8 +34,8 @@ class capped_euler_stepper {
   template <class System>
   boost::numeric::odeint::controlled_step_result try_step(System system, state_type& x,
                                                           time_type& t, time_type& dt) {
-    auto& sys = static_cast<typename boost::numeric::odeint::unwrap_reference<System>::type&>(
-        system);
+    auto& sys =
+        static_cast<typename boost::numeric::odeint::unwrap_reference<System>::type&>(system);
     dxdt_.resize(x.size());
     sys(x, dxdt_, t);
     const double rate = sys.displacement_rate(x, dxdt_);
@@ -60,7 +60,7 @@ class CappedEulerStepping {
   explicit CappedEulerStepping(const IntegratorSettings& s)
       : stepper_(s.max_displacement, s.dt_max), dt_(std::min(s.dt, s.dt_max)), settings_(s) {}
   template <class System>
-    requires DisplacementRated<System>
+  requires DisplacementRated<System>
   void step(System& sys, state_type& x, double& t, double t_limit) {
     const double remaining = t_limit - t;
     const bool truncated = dt_ >= remaining;

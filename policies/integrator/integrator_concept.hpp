@@ -19,7 +19,7 @@ struct IntegratorSettings {
   double rel_tol = 1e-6;           // controlled steppers (relative error per step)
   double max_displacement = 0.01;  // capped Euler: largest non-affine displacement per step
   double dt_max = std::numeric_limits<double>::infinity();  // cap on any step
-  double dt_min = 1e-14;           // a smaller accepted step means the stepper stalled
+  double dt_min = 1e-14;  // a smaller accepted step means the stepper stalled
 };
 
 /// The stepper could not make progress (step size underflow or endless rejections).

@@ -6,6 +6,7 @@
 // curvature +infinity). Elsewhere h'' = -(l/2)|cos psi| and rho = h + h'' = r (the caps).
 #pragma once
 
+#include <limits>
 #include <policies/shape/shape_concept.hpp>
 
 namespace shearjam {
@@ -14,6 +15,11 @@ struct Spherocylinder {
   static constexpr std::string_view name = "spherocylinder";
   static constexpr bool has_orientation = true;
   static constexpr bool has_smooth_support = false;
+
+  /// |n.e| at or below this counts as normal to a flank (radius of curvature +infinity), here and
+  /// in every pair routine: n = perp(e) gives exactly 0, but an axis built from theta + pi differs
+  /// from -e by round-off, so exactly antiparallel flanks leave |n.e| of a few eps.
+  static constexpr double flank_normal_tolerance = 8.0 * std::numeric_limits<double>::epsilon();
 
   double a = 1.0;  // tip-to-tip length
   double b = 1.0;  // width
@@ -46,8 +52,12 @@ struct Spherocylinder {
     const double sign = c >= 0.0 ? 1.0 : -1.0;
     return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
   }
+  /// True when n is normal to a flank of a body with unit axis e (never for a = b: no flanks).
+  bool is_flank_normal(const Vec2& n, const Vec2& e) const {
+    return a > b && std::abs(n.dot(e)) <= flank_normal_tolerance;
+  }
   double radius_of_curvature(const Vec2& n, double theta) const {
-    return n.dot(unit(theta)) == 0.0 && a > b ? infinity : 0.5 * b;
+    return is_flank_normal(n, unit(theta)) ? infinity : 0.5 * b;
   }
   static Vec2 orientation(double theta) { return unit(theta); }
 };

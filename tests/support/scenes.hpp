@@ -17,8 +17,7 @@
 namespace shearjam::testing {
 
 template <class Shape, class WallShape, class Integrator>
-using WalledSimulation =
-    Simulation<Shape, Hookean, StokesDrag, RoughWalls<WallShape>, Integrator>;
+using WalledSimulation = Simulation<Shape, Hookean, StokesDrag, RoughWalls<WallShape>, Integrator>;
 
 /// A random placement of n particles between rough walls, ready to run.
 template <class Shape, class WallShape, class Integrator>

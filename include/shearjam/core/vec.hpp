@@ -20,10 +20,22 @@ inline Vec2 unit(double phi) { return {std::cos(phi), std::sin(phi)}; }
 /// The vector rotated by +90 degrees: (-y, x).
 inline Vec2 perp(const Vec2& v) { return {-v.y(), v.x()}; }
 
-/// Position and orientation of a body: centre and angle of its major axis from x (radians).
+/// Position and orientation of a body: centre, angle theta of its major axis from x (radians), and
+/// that axis as a unit vector, axis = (cos theta, sin theta), computed once by the constructor so
+/// that the pair routines need no trigonometry (geometry reads axis, never theta). Pose{} is the
+/// origin with theta = 0, axis (1, 0); Pose{centre, theta} fills axis. Change the angle of an
+/// existing Pose only through set_theta (assigning theta alone would leave axis stale).
 struct Pose {
   Vec2 centre{0.0, 0.0};
   double theta = 0.0;
+  Vec2 axis{1.0, 0.0};
+
+  Pose() = default;
+  Pose(const Vec2& centre_, double theta_) : centre(centre_), theta(theta_), axis(unit(theta_)) {}
+  void set_theta(double theta_) {
+    theta = theta_;
+    axis = unit(theta_);
+  }
 };
 
 inline constexpr double pi = std::numbers::pi;

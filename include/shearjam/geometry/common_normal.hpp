@@ -64,13 +64,16 @@ inline double wrap_angle(double phi) {
 
 // ---- support models: the solver's view of a shape (trig-free given n and the body axis) --------
 //
-// A model has: static constexpr bool smooth; SupportValue eval(n, phi, side) (side = +1/-1 picks
+// A model has: static constexpr bool smooth; static constexpr bool needs_phi (eval reads the angle
+// phi of n, not only n: the solver then tracks phi, otherwise it never computes an angle);
+// SupportValue eval(n, phi, side) (side = +1/-1 picks
 // the branch right/left of a kink when n is exactly a kink normal, 0 otherwise); double radius(n,
 // SupportValue) (radius of curvature at the support point); double min_radius(); double
 // angular_scale() (feature width in phi); and, when not smooth, the kink interface below.
 
 struct DiscModel {
   static constexpr bool smooth = true;
+  static constexpr bool needs_phi = false;
   double r;
   DiscModel(const Disc& d, const Pose&) : r(0.5 * d.diameter) {}
   SupportValue eval(const Vec2&, double, int) const { return {r, 0.0, 0.0, 0.0}; }
@@ -82,10 +85,11 @@ struct DiscModel {
 
 struct EllipseModel {
   static constexpr bool smooth = true;
+  static constexpr bool needs_phi = false;
   double A, B;  // squared semi-axes
   Vec2 e;       // major axis
   EllipseModel(const Ellipse& s, const Pose& p)
-      : A(0.25 * s.a * s.a), B(0.25 * s.b * s.b), e(unit(p.theta)) {}
+      : A(0.25 * s.a * s.a), B(0.25 * s.b * s.b), e(p.axis) {}
   // psi = phi - theta: cos psi = n.e, sin psi = e x n; g = h^2 = A cos^2 + B sin^2,
   // g' = 2k cs, g'' = 2k (c^2 - s^2), g''' = -8k cs (k = B - A);
   // h' = g'/2h, h'' = (g''/2 - h'^2)/h, h''' = (g'''/2 - 3 h' h'')/h.
@@ -107,11 +111,12 @@ struct EllipseModel {
 
 struct SpherocylinderModel {
   static constexpr bool smooth = false;
+  static constexpr bool needs_phi = false;
   double half, r;  // half segment length, cap radius
   Vec2 e;          // axis
   double theta;
   SpherocylinderModel(const Spherocylinder& s, const Pose& p)
-      : half(0.5 * (s.a - s.b)), r(0.5 * s.b), e(unit(p.theta)), theta(p.theta) {}
+      : half(0.5 * (s.a - s.b)), r(0.5 * s.b), e(p.axis), theta(p.theta) {}
   bool has_kinks() const { return half > 0.0; }
   /// Which cap supports direction n: +1 (c + half e) or -1; side breaks the tie on a kink.
   int branch(const Vec2& n, int side) const {
@@ -126,8 +131,13 @@ struct SpherocylinderModel {
     const double c = n.dot(e), s = cross(e, n);
     return {sg * half * c + r, -sg * half * s, -sg * half * c, sg * half * s};
   }
+  /// Exactly on a kink: the solver lands there only by setting n = +-perp(e), so n.e == 0 exactly.
   bool on_kink(const Vec2& n) const { return has_kinks() && n.dot(e) == 0.0; }
-  double radius(const Vec2& n, const SupportValue&) const { return on_kink(n) ? infinity : r; }
+  /// Flank (+infinity) under the tolerance shared with Spherocylinder::is_flank_normal.
+  double radius(const Vec2& n, const SupportValue&) const {
+    return has_kinks() && std::abs(n.dot(e)) <= Spherocylinder::flank_normal_tolerance ? infinity
+                                                                                        : r;
+  }
   double min_radius() const { return r; }
   double angular_scale() const { return r / (r + half); }
   double size() const { return r + half; }
@@ -161,6 +171,7 @@ struct SpherocylinderModel {
 template <class S>
 struct GenericSmoothModel {
   static constexpr bool smooth = true;
+  static constexpr bool needs_phi = true;
   const S* shape;
   double theta;
   GenericSmoothModel(const S& s, const Pose& p) : shape(&s), theta(p.theta) {}
@@ -266,7 +277,7 @@ class CommonNormal {
       const Vec2 nn = rotate_by(n, step);
       Vec2 m;
       if (cross_kink(n, nn, m)) {
-        phi += std::atan2(cross(n, m), n.dot(m));
+        if constexpr (needs_phi) phi += std::atan2(cross(n, m), n.dot(m));
         n = m;
         kink = true;
         continue;
@@ -372,15 +383,18 @@ class CommonNormal {
   }
 
   /// Warm start if valid, else the centre direction; the global safeguard when not certified.
+  /// No trigonometry unless a model needs phi.
   Eval solve(const WarmStart* warm) const {
     Eval e;
-    if (warm && warm->valid && std::isfinite(warm->normal_angle)) {
-      if (local(warm->normal_angle, unit(warm->normal_angle), e) && certified(e)) return e;
+    if (warm && warm->valid && std::isfinite(warm->nx) && std::isfinite(warm->ny)) {
+      const Vec2 n = unit_warm_normal(*warm);
+      if (local(angle_of(n), n, e) && certified(e)) return e;
     } else {
       const double d = r_.norm();
-      if (d > 0.0 && std::isfinite(d) && local(std::atan2(r_.y(), r_.x()), r_ / d, e) &&
-          certified(e))
-        return e;
+      if (d > 0.0 && std::isfinite(d)) {
+        const Vec2 n = r_ / d;
+        if (local(angle_of(n), n, e) && certified(e)) return e;
+      }
     }
     return global();
   }
@@ -416,7 +430,6 @@ class CommonNormal {
     g.contact_point = 0.5 * (g.point_i + g.point_j);
     g.radius_i = mi_.radius(n, e.si);
     g.radius_j = mj_.radius(-n, e.sj);
-    g.normal_angle = wrap_angle(e.phi);
     if (!std::isfinite(g.signed_distance) || !std::isfinite(g.contact_point.x()) ||
         !std::isfinite(g.contact_point.y()))
       fail("non-finite result");
@@ -439,6 +452,15 @@ class CommonNormal {
   }
 
  private:
+  static constexpr bool needs_phi = MI::needs_phi || MJ::needs_phi;
+  /// The angle of n when a model reads it; otherwise the solver's phi is never used (0).
+  static double angle_of(const Vec2& n) {
+    if constexpr (needs_phi)
+      return std::atan2(n.y(), n.x());
+    else
+      return 0.0;
+  }
+
   bool cross_kink(const Vec2& n0, const Vec2& n1, Vec2& m) const {
     bool any = false;
     if constexpr (!MI::smooth) any = mi_.crossing(n0, n1, m);
@@ -508,7 +530,7 @@ ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& s
   using MJ = typename ModelOf<SJ>::type;
   const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
   const ContactGeometry g = solver.finish(solver.solve(warm), pi_, pj_);
-  if (warm) *warm = {g.normal_angle, true};
+  if (warm) warm->store(g.normal);
   return g;
 }
 

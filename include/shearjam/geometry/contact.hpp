@@ -23,13 +23,15 @@ inline ContactGeometry swapped(const ContactGeometry& g) {
   s.point_j = g.point_i;
   s.radius_i = g.radius_j;
   s.radius_j = g.radius_i;
-  s.normal_angle = std::atan2(s.normal.y(), s.normal.x());
   return s;
 }
 
 namespace detail {
 inline void flip_warm(WarmStart* w) {
-  if (w && w->valid) w->normal_angle = std::remainder(w->normal_angle + pi, 2.0 * pi);
+  if (w) {
+    w->nx = -w->nx;  // exact: flipping twice restores the stored normal bit for bit
+    w->ny = -w->ny;
+  }
 }
 template <class SI, class SJ>
 ContactGeometry contact_reversed(const SI& si, const Pose& pose_i, const SJ& sj, const Pose& pose_j,

@@ -10,6 +10,7 @@
 #include <shearjam/core/vec.hpp>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace shearjam {
 
@@ -21,7 +22,6 @@ struct ContactGeometry {
   Vec2 point_j{0.0, 0.0};             // surface point of j on the common normal
   double radius_i = infinity;         // radius of curvature of i at point_i (+inf on a flat face)
   double radius_j = infinity;         // radius of curvature of j at point_j
-  double normal_angle = 0.0;          // atan2 of the normal, the warm start of the next call
 
   double overlap() const { return signed_distance < 0.0 ? -signed_distance : 0.0; }
 };
@@ -33,10 +33,29 @@ class ContactGeometryError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Optional warm start: the normal angle found for the same pair at the previous evaluation.
+/// Optional warm start: the unit normal (from i to j) found for the same pair at the previous
+/// evaluation. Plain doubles, so the struct stays trivially copyable: the neighbour list stores it
+/// and checkpoints write it byte-wise. Readers renormalise it (see detail::unit_warm_normal).
 struct WarmStart {
-  double normal_angle = 0.0;
+  double nx = 1.0, ny = 0.0;
   bool valid = false;
+
+  Vec2 normal() const { return {nx, ny}; }
+  void store(const Vec2& n) {
+    nx = n.x();
+    ny = n.y();
+    valid = true;
+  }
 };
+static_assert(std::is_trivially_copyable_v<WarmStart>);
+
+namespace detail {
+/// The warm-start normal made unit again by one Newton step on |n|^2 = 1 (no sqrt): an error e in
+/// |n| becomes O(e^2), so round-off cannot accumulate over many warm-started calls.
+inline Vec2 unit_warm_normal(const WarmStart& w) {
+  const Vec2 n = w.normal();
+  return (0.5 * (3.0 - n.squaredNorm())) * n;
+}
+}  // namespace detail
 
 }  // namespace shearjam

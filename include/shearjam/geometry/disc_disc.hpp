@@ -1,4 +1,5 @@
 // Disc-disc contact, closed form: s = |c_j - c_i| - (d_i + d_j)/2, n = (c_j - c_i)/|c_j - c_i|.
+// Cost: one sqrt, one division; the warm start is only read for concentric discs.
 #pragma once
 
 #include <policies/shape/disc.hpp>
@@ -16,7 +17,7 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Disc& d
     g.normal = r / dist;
   } else {
     // Concentric discs: every direction is a common normal; keep the warm start or +x.
-    g.normal = (warm && warm->valid) ? unit(warm->normal_angle) : Vec2{1.0, 0.0};
+    g.normal = (warm && warm->valid) ? detail::unit_warm_normal(*warm) : Vec2{1.0, 0.0};
   }
   g.signed_distance = dist - ri - rj;
   g.point_i = pose_i.centre + ri * g.normal;
@@ -24,8 +25,7 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Disc& d
   g.contact_point = 0.5 * (g.point_i + g.point_j);
   g.radius_i = ri;
   g.radius_j = rj;
-  g.normal_angle = std::atan2(g.normal.y(), g.normal.x());
-  if (warm) *warm = {g.normal_angle, true};
+  if (warm) warm->store(g.normal);
   return g;
 }
 

@@ -34,9 +34,9 @@
 // point_j stay cp -+ (s/2) n, so point_j - point_i = s n holds always and the points lie on the
 // surfaces except inside the blend, where they are off by at most kFlankBlend b_min / 2.
 //
-// Radius of curvature: +infinity where n is normal to a flank of that body (|n.e| at round-off
-// level, L > 0), else r = b/2 (a cap). Cost: one sincos per body, one atan2, at most one sqrt; no
-// allocation.
+// Radius of curvature: +infinity where n is normal to a flank of that body (|n.e| <=
+// Spherocylinder::flank_normal_tolerance, L > 0), else r = b/2 (a cap). Cost: no trigonometry (the
+// axes come from Pose::axis), at most one sqrt and one division; no allocation.
 #pragma once
 
 #include <algorithm>
@@ -53,9 +53,9 @@ namespace detail {
 /// Blend width of the parallel-flank rule, relative to the smaller width (see the file comment).
 inline constexpr double kFlankBlend = 1e-2;
 
-/// |n.e| at or below this counts as a flank normal (n = perp(e) gives exactly 0; exactly
-/// antiparallel axes built from theta + pi differ from -e by round-off).
-inline constexpr double kFlankNormalTolerance = 8.0 * std::numeric_limits<double>::epsilon();
+/// Round-off band of the crossing test, in units of eps (|r_x| + |r_y| + L_i + L_j): see
+/// segment_pair.
+inline constexpr double kCrossingRoundOff = 4.0 * std::numeric_limits<double>::epsilon();
 
 /// Result of the segment-level problem, positions relative to c_i.
 struct SegmentPair {
@@ -78,9 +78,17 @@ inline SegmentPair segment_pair(const Vec2& r, const Vec2& ei, double Li, const 
   SegmentPair out;
 
   // Origin strictly inside the parallelogram Q: the segments cross (needs Li, Lj > 0, sin g != 0).
+  // Both depths are differences of terms that carry round-off up to ~2 eps (|r_x| + |r_y| + L)
+  // (u.r from the rounded axes; L sin g from sin g = e_i x e_j). For (nearly) parallel axes Q is a
+  // sliver of width L sin g at that level, and the sign of a depth below the band is noise: two
+  // collinear bodies end to end (theta_j = theta_i + pi leaves sin g ~ 1e-16) would pass as
+  // "crossed" and be pushed apart sideways by r_i + r_j. Within the band the origin is within
+  // round-off of the boundary of Q, where both branches give |s_seg| below the band, so requiring
+  // depth > band keeps s continuous and exact to round-off.
   const double depth_a = Lj * sin_g - std::abs(uir);  // push j along +-u_i
   const double depth_b = Li * sin_g - std::abs(ujr);  // push i along -+u_j
-  if (depth_a > 0.0 && depth_b > 0.0) {
+  const double band = kCrossingRoundOff * (std::abs(r.x()) + std::abs(r.y()) + Li + Lj);
+  if (depth_a > band && depth_b > band) {
     if (depth_a <= depth_b) {
       const Vec2 n = sign_or(uir, 1.0) * ui;
       // The end of S_j on the far side of the axis of i: t_j = -sign(n.e_j) Lj.
@@ -178,7 +186,7 @@ inline SegmentPair segment_pair(const Vec2& r, const Vec2& ei, double Li, const 
       if (nb > 0.0) {
         out.normal = bis / nb;
       } else {
-        out.normal = (warm && warm->valid) ? unit(warm->normal_angle) : Vec2{1.0, 0.0};
+        out.normal = (warm && warm->valid) ? unit_warm_normal(*warm) : Vec2{1.0, 0.0};
       }
     }
   }
@@ -213,13 +221,12 @@ inline ContactGeometry finish(const Vec2& ci, const Vec2& cp_rel, double s, cons
   g.point_j = g.contact_point + (0.5 * s) * n;
   g.radius_i = radius_i;
   g.radius_j = radius_j;
-  g.normal_angle = std::atan2(n.y(), n.x());
-  if (warm) *warm = {g.normal_angle, true};
+  if (warm) warm->store(n);
   return g;
 }
 
-inline double cap_or_flank(double L, double r, const Vec2& n, const Vec2& e) {
-  return L > 0.0 && std::abs(n.dot(e)) <= kFlankNormalTolerance ? infinity : r;
+inline double cap_or_flank(const Spherocylinder& s, const Vec2& n, const Vec2& e) {
+  return s.is_flank_normal(n, e) ? infinity : s.cap_radius();
 }
 
 }  // namespace detail
@@ -230,7 +237,8 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Spheroc
                                const Pose& pose_j, WarmStart* warm = nullptr) {
   const double ri = 0.5 * di.diameter, rj = sj.cap_radius();
   const double Lj = 0.5 * sj.segment_length();
-  const Vec2 ej = unit(pose_j.theta), uj = perp(ej);
+  const Vec2& ej = pose_j.axis;
+  const Vec2 uj = perp(ej);
   const Vec2 r = pose_j.centre - pose_i.centre;  // c_j relative to c_i
   const double t = -r.dot(ej);                   // foot of c_i on the axis of j, from c_j
   Vec2 n;
@@ -239,7 +247,7 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Spheroc
   if (std::abs(t) < Lj) {
     // Disc centre over the flank: n = -+u_j exactly.
     const double off = -r.dot(uj);  // side of c_i relative to the axis of j
-    const double warm_side = (warm && warm->valid) ? -unit(warm->normal_angle).dot(uj) : 1.0;
+    const double warm_side = (warm && warm->valid) ? -warm->normal().dot(uj) : 1.0;
     n = -detail::sign_or(off, detail::sign_or(warm_side, 1.0)) * uj;
     d = std::abs(off);
     wj = r + t * ej;
@@ -252,12 +260,12 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Spheroc
     } else if (Lj > 0.0) {
       n = -(tc / Lj) * ej;  // centre exactly on a tip: push along the axis
     } else {
-      n = (warm && warm->valid) ? unit(warm->normal_angle) : Vec2{1.0, 0.0};
+      n = (warm && warm->valid) ? detail::unit_warm_normal(*warm) : Vec2{1.0, 0.0};
     }
   }
   const double s = d - ri - rj;
   const Vec2 cp = 0.5 * wj + (0.5 * (ri - rj)) * n;  // midpoint of c_i + ri n and w_j - rj n
-  return detail::finish(pose_i.centre, cp, s, n, ri, detail::cap_or_flank(Lj, rj, n, ej), warm);
+  return detail::finish(pose_i.centre, cp, s, n, ri, detail::cap_or_flank(sj, n, ej), warm);
 }
 
 /// Spherocylinder-spherocylinder (a = b for either is a disc and works).
@@ -266,15 +274,15 @@ inline ContactGeometry contact(const Spherocylinder& si, const Pose& pose_i,
                                WarmStart* warm = nullptr) {
   const double ri = si.cap_radius(), rj = sj.cap_radius();
   const double Li = 0.5 * si.segment_length(), Lj = 0.5 * sj.segment_length();
-  const Vec2 ei = unit(pose_i.theta), ej = unit(pose_j.theta);
+  const Vec2 &ei = pose_i.axis, &ej = pose_j.axis;
   const Vec2 r = pose_j.centre - pose_i.centre;
   const detail::SegmentPair sp = detail::segment_pair(r, ei, Li, ej, Lj, warm);
   const Vec2& n = sp.normal;
   const double s = sp.distance - ri - rj;
   Vec2 cp = 0.5 * (sp.wi + sp.wj) + (0.5 * (ri - rj)) * n;
   cp = detail::flank_blend(cp, n, r, ei, Li, ej, Lj, std::min(si.width(), sj.width()));
-  return detail::finish(pose_i.centre, cp, s, n, detail::cap_or_flank(Li, ri, n, ei),
-                        detail::cap_or_flank(Lj, rj, n, ej), warm);
+  return detail::finish(pose_i.centre, cp, s, n, detail::cap_or_flank(si, n, ei),
+                        detail::cap_or_flank(sj, n, ej), warm);
 }
 
 }  // namespace shearjam

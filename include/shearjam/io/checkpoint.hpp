@@ -21,7 +21,7 @@ namespace shearjam {
 class CheckpointWriter {
  public:
   template <class T>
-    requires std::is_trivially_copyable_v<T>
+  requires std::is_trivially_copyable_v<T>
   void put(const T& v) {
     const auto* p = reinterpret_cast<const char*>(&v);
     bytes_.insert(bytes_.end(), p, p + sizeof(T));
@@ -64,13 +64,11 @@ class CheckpointReader {
     bytes_.assign(std::istreambuf_iterator<char>(in), {});
     if (bytes_.size() < 8 || bytes_[0] != 'S' || bytes_[1] != 'J' || bytes_[2] != 'C' ||
         bytes_[3] != 'K' || bytes_[7] != 1)
-      throw std::runtime_error("not a shearjam checkpoint (or another version): " +
-                               path.string());
+      throw std::runtime_error("not a shearjam checkpoint (or another version): " + path.string());
     pos_ = 8;
   }
   template <class T>
-    requires std::is_trivially_copyable_v<T>
-  T get() {
+  requires std::is_trivially_copyable_v<T> T get() {
     if (pos_ + sizeof(T) > bytes_.size()) throw std::runtime_error("truncated checkpoint");
     T v;
     std::memcpy(&v, bytes_.data() + pos_, sizeof(T));

@@ -25,50 +25,50 @@ class SceneError : public std::invalid_argument {
 
 struct Scene {
   // particles
-  std::string shape = "ellipse";       // disc, ellipse, spherocylinder
-  double aspect_ratio = 3.0;           // a / b of the flowing particles
-  double size_min = 0.5;               // a / <a>
+  std::string shape = "ellipse";  // disc, ellipse, spherocylinder
+  double aspect_ratio = 3.0;      // a / b of the flowing particles
+  double size_min = 0.5;          // a / <a>
   double size_max = 1.5;
-  std::string wall_shape = "same";     // same, disc, ellipse, spherocylinder
-  double wall_aspect_ratio = 0.0;      // 0: that of the flowing particles (1 for disc walls)
-  std::string boundary = "walls";      // walls, none
+  std::string wall_shape = "same";  // same, disc, ellipse, spherocylinder
+  double wall_aspect_ratio = 0.0;   // 0: that of the flowing particles (1 for disc walls)
+  std::string boundary = "walls";   // walls, none
   int particles = 300;
-  double phi = 0.86;                   // target packing fraction of the constant-volume runs
-  double phi_initial = 0.4;            // random placement
-  double box_aspect = 1.0;             // L / H at the placement
+  double phi = 0.86;         // target packing fraction of the constant-volume runs
+  double phi_initial = 0.4;  // random placement
+  double box_aspect = 1.0;   // L / H of the prepared packing
   // contacts and fluid
-  std::string contact_law = "hookean"; // hookean, hertzian
-  double stiffness = 1e3;              // k / P (preparation pressure)
+  std::string contact_law = "hookean";  // hookean, hertzian
+  double stiffness = 1e3;               // k / P (preparation pressure)
   double eta_f = 1.0;
   std::string hydrodynamics = "drag";  // drag, lubrication
   // driving
-  std::string control = "stress";      // stress, rate, pressure (the main runs)
-  std::string sigma = "auto";          // stress control: auto (the prepared state's) or > 0
-  double shear_rate = 1e-3;            // rate control; also the first preparation rate
-  double pressure = 1.0;               // P_ext of the preparation, the stress unit
+  std::string control = "stress";  // stress, rate, pressure (the main runs)
+  std::string sigma = "auto";      // stress control: auto (the prepared state's) or > 0
+  double shear_rate = 1e-3;        // rate control; also the first preparation rate
+  double pressure = 1.0;           // P_ext of the preparation, the stress unit
   // integration
   std::string integrator = "capped_euler";
-  double tolerance = 1e-6;             // controlled steppers (abs and rel)
-  double dt = 0.0;                     // fixed steppers; 0: from the contact time
-  double max_displacement = 0.02;      // capped Euler, in units of <b>
-  double skin = 0.3;                   // Verlet skin in units of <a>
+  double tolerance = 1e-6;         // controlled steppers (abs and rel)
+  double dt = 0.0;                 // fixed steppers; 0: from the contact time
+  double max_displacement = 0.02;  // capped Euler, in units of <b>
+  double skin = 0.3;               // Verlet skin in units of <a>
   // protocol
-  double preparation_strain = 3.0;     // shear at imposed pressure before phi is steered
+  double preparation_strain = 3.0;  // shear at imposed pressure before phi is steered
   double preparation_max_strain = 60.0;
   double strain_before_reversal = 10.0;
   double strain_after_reversal = 10.0;
-  int reversals = 1;                   // 0, 1 or 2
-  double arrest_window = 1.0;          // strain window (at the steady rate) for arrest detection
-  double arrest_threshold = 0.01;      // arrested when the window gains less strain than this
+  int reversals = 1;               // 0, 1 or 2
+  double arrest_window = 1.0;      // strain window (at the steady rate) for arrest detection
+  double arrest_threshold = 0.01;  // arrested when the window gains less strain than this
   int realizations = 1;
   long seed = 1;
-  int threads = 0;                     // 0: all cores
+  int threads = 0;  // 0: all cores
   // outputs
-  double output_every = 0.02;          // strain between time-series rows (at the steady rate)
-  double snapshot_every = 1.0;         // strain between snapshots; 0: none
-  double checkpoint_every = 60.0;      // wall-clock seconds between checkpoints
-  double wall_band = 5.0;              // excluded band for orientation, in sizes sqrt(<ab>)
-  bool figures = true;                 // run the plotting script at the end
+  double output_every = 0.02;      // strain between time-series rows (at the steady rate)
+  double snapshot_every = 1.0;     // strain between snapshots; 0: none
+  double checkpoint_every = 60.0;  // wall-clock seconds between checkpoints
+  double wall_band = 5.0;          // excluded band for orientation, in sizes sqrt(<ab>)
+  bool figures = true;             // run the plotting script at the end
 
   bool stress_sigma_auto() const { return sigma == "auto"; }
   std::string resolved_wall_shape() const { return wall_shape == "same" ? shape : wall_shape; }
@@ -134,27 +134,30 @@ inline std::string parse_choice(const std::string& key, const std::string& v,
   throw SceneError("key '" + key + "' = '" + v + "' is not allowed (allowed: " + list + ")");
 }
 
-#define SJ_DOUBLE(field, lo, hi, lo_open, range, help)                                      \
-  KeySpec {                                                                                 \
-    #field, help,                                                                           \
+#define SJ_DOUBLE(field, lo, hi, lo_open, range, help)                                    \
+  KeySpec {                                                                               \
+#field, help,                                                                           \
         [](Scene& s, const std::string& v) {                                                \
           s.field = parse_double(#field, v, lo, hi, lo_open, range);                        \
         },                                                                                  \
-        [](const Scene& s) { return format_double(s.field); }                               \
+        [](const Scene& s) { return format_double(s.field); } \
   }
-#define SJ_INT(field, lo, hi, range, help)                                                  \
-  KeySpec {                                                                                 \
-    #field, help,                                                                           \
+#define SJ_INT(field, lo, hi, range, help)                                                \
+  KeySpec {                                                                               \
+#field, help,                                                                           \
         [](Scene& s, const std::string& v) {                                                \
           s.field = static_cast<decltype(s.field)>(parse_integer(#field, v, lo, hi, range)); \
         },                                                                                  \
-        [](const Scene& s) { return std::to_string(s.field); }                              \
+        [](const Scene& s) { return std::to_string(s.field); } \
   }
-#define SJ_CHOICE(field, help, ...)                                                         \
-  KeySpec {                                                                                 \
-    #field, help,                                                                           \
-        [](Scene& s, const std::string& v) { s.field = parse_choice(#field, v, __VA_ARGS__); }, \
-        [](const Scene& s) { return s.field; }                                              \
+#define SJ_CHOICE(field, help, ...)                                                               \
+  KeySpec {                                                                                       \
+#field, help,                                                                                 \
+        [](Scene & s,                                                                             \
+           const std::string&                                                                     \
+               v) { s.field = parse_choice(#field, v, __VA_ARGS__); },                            \
+                                                                    [](const Scene&               \
+                                                                           s) { return s.field; } \
   }
 
 inline const std::vector<KeySpec>& key_specs() {
@@ -170,7 +173,7 @@ inline const std::vector<KeySpec>& key_specs() {
       SJ_INT(particles, 1, 10000000, "[1, 1e7]", "number of flowing particles"),
       SJ_DOUBLE(phi, 0.0, 0.95, true, "(0, 0.95]", "target packing fraction"),
       SJ_DOUBLE(phi_initial, 0.0, 0.5, true, "(0, 0.5]", "packing fraction of the placement"),
-      SJ_DOUBLE(box_aspect, 0.1, 10.0, false, "[0.1, 10]", "L / H at the placement"),
+      SJ_DOUBLE(box_aspect, 0.1, 10.0, false, "[0.1, 10]", "L / H of the prepared packing"),
       SJ_CHOICE(contact_law, "normal contact law", {"hookean", "hertzian"}),
       SJ_DOUBLE(stiffness, 0.0, 1e9, true, "(0, 1e9]", "k / P_ext"),
       SJ_DOUBLE(eta_f, 0.0, 1e9, true, "(0, 1e9]", "fluid viscosity (the viscosity unit)"),
@@ -250,17 +253,25 @@ inline void validate_scene(const Scene& s) {
     throw SceneError("key 'aspect_ratio' = " + detail::format_double(s.aspect_ratio) +
                      " with shape = disc (allowed: 1)");
   if (s.shape != "disc" && s.aspect_ratio == 1.0 && s.shape == "spherocylinder")
-    throw SceneError("key 'aspect_ratio' = 1 with shape = spherocylinder (allowed: > 1; use "
-                     "shape = disc)");
+    throw SceneError(
+        "key 'aspect_ratio' = 1 with shape = spherocylinder (allowed: > 1; use "
+        "shape = disc)");
   if (s.wall_aspect_ratio != 0.0 && s.wall_aspect_ratio < 1.0)
     throw SceneError("key 'wall_aspect_ratio' out of range (allowed: 0 or [1, 20])");
   if (s.boundary == "none" && s.control != "rate")
     throw SceneError("key 'control' = " + s.control +
                      " with boundary = none (allowed: rate; stress and pressure need walls)");
   if (s.phi <= s.phi_initial)
-    throw SceneError("key 'phi' = " + detail::format_double(s.phi) +
-                     " must exceed phi_initial = " + detail::format_double(s.phi_initial) +
-                     " (the preparation compresses)");
+    throw SceneError("key 'phi' = " + detail::format_double(s.phi) + " must exceed phi_initial = " +
+                     detail::format_double(s.phi_initial) + " (the preparation compresses)");
+  // Above its shear-jamming point no shear rate prepares a flowing packing; these bounds lie a
+  // little above the frictionless phi_c of each shape (discs ~0.84 for this polydispersity,
+  // ellipses and spherocylinders up to ~0.90), so a hopeless phi is refused before any work.
+  const double phi_max = s.shape == "disc" ? 0.86 : 0.92;
+  if (s.phi > phi_max)
+    throw SceneError("key 'phi' = " + detail::format_double(s.phi) + " cannot be prepared for " +
+                     s.shape + " (allowed: (phi_initial, " + detail::format_double(phi_max) +
+                     "]; above shear jamming no shear rate reaches it)");
   if (s.boundary == "walls" && s.particles < 4)
     throw SceneError("key 'particles' = " + std::to_string(s.particles) +
                      " is too few for walls (allowed: >= 4)");
@@ -294,8 +305,7 @@ inline void read_scene_file(Scene& scene, const std::string& path) {
 /// Applies a "KEY=VALUE" override.
 inline void apply_override(Scene& scene, const std::string& assignment) {
   const auto eq = assignment.find('=');
-  if (eq == std::string::npos)
-    throw SceneError("--set '" + assignment + "': expected KEY=VALUE");
+  if (eq == std::string::npos) throw SceneError("--set '" + assignment + "': expected KEY=VALUE");
   set_scene_key(scene, detail::trim(assignment.substr(0, eq)),
                 detail::trim(assignment.substr(eq + 1)));
 }
@@ -304,8 +314,7 @@ inline void apply_override(Scene& scene, const std::string& assignment) {
 inline std::string scene_to_ini(const Scene& scene) {
   std::ostringstream out;
   out << "# shearjam scene, every key resolved\n";
-  for (const auto& spec : detail::key_specs())
-    out << spec.name << " = " << spec.get(scene) << "\n";
+  for (const auto& spec : detail::key_specs()) out << spec.name << " = " << spec.get(scene) << "\n";
   return out.str();
 }
 

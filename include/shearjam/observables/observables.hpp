@@ -42,18 +42,17 @@ struct Observables {
   double dt = 0.0;
 
   static std::vector<std::string> columns() {
-    return {"t",        "strain",         "shear_rate",      "sigma", "pressure_top",
-            "pressure_bottom", "phi",     "Z",               "theta_deg",
-            "theta_mean_deg",  "S2",      "max_overlap",     "mean_overlap", "dt"};
+    return {"t", "strain",    "shear_rate",     "sigma", "pressure_top", "pressure_bottom", "phi",
+            "Z", "theta_deg", "theta_mean_deg", "S2",    "max_overlap",  "mean_overlap",    "dt"};
   }
   std::vector<double> values() const {
-    return {t,   strain,    shear_rate,     sigma, pressure_top, pressure_bottom, phi,
-            Z,   theta_deg, theta_mean_deg, S2,    max_overlap,  mean_overlap,    dt};
+    return {t, strain,    shear_rate,     sigma, pressure_top, pressure_bottom, phi,
+            Z, theta_deg, theta_mean_deg, S2,    max_overlap,  mean_overlap,    dt};
   }
 };
 
 struct ObservableSettings {
-  double wall_band = 5.0;  // excluded band next to each wall, in mean particle sizes sqrt(<ab>)
+  double wall_band = 5.0;     // excluded band next to each wall, in mean particle sizes sqrt(<ab>)
   double x_top_origin = 0.0;  // top wall x at zero strain
 };
 

@@ -23,9 +23,9 @@ struct PlacementSettings {
   double wall_aspect_ratio = 1.0;  // wall particles (1 for disc walls)
   double size_min = 0.5;           // a / <a>
   double size_max = 1.5;
-  double mean_length = 1.0;        // <a>, the length unit
-  double phi_initial = 0.5;        // packing fraction of the random placement
-  double box_aspect = 1.0;         // L / H
+  double mean_length = 1.0;  // <a>, the length unit
+  double phi_initial = 0.5;  // packing fraction of the random placement
+  double box_aspect = 1.0;   // L / H
   long max_attempts_per_particle = 100000;
 };
 

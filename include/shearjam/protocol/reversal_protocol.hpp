@@ -3,9 +3,9 @@
 //   1. (done by the caller) random placement without overlaps
 //   2. preparation: pressure control (imposed P_ext, imposed shear rate); after
 //      preparation_strain the shear rate is steered, gammadot <- gammadot exp(clamp((phi -
-//      phi_target) / 0.01, -0.5, 0.5)) per chunk of 0.1 strain, until |phi - phi_target| < 1e-3;
-//      then H is locked. The shear stress on the top wall over the last strain of preparation is
-//      sigma_auto = eta_f gammadot - F_contact,x(top) / L.
+//      phi_target) / 0.02, -0.25, 0.25)) per chunk (0.1 strain, at least the wall's response
+//      time), until |phi - phi_target| < 1e-3; then H is locked. The shear stress on the top wall
+//      over the last strain of preparation is sigma_auto = eta_f gammadot - F_contact,x(top) / L.
 //   3. constant sigma for strain_before_reversal; reversal sigma -> -sigma; shear until
 //      strain_after_reversal or arrest; optionally a second reversal (-sigma -> sigma).
 //   4. arrest: the strain gained over a time window W = arrest_window / <gammadot> (the forward
@@ -26,15 +26,26 @@
 
 namespace shearjam {
 
-enum class Phase : int { preparation = 0, forward = 1, reversed = 2, second_reversal = 3, done = 4 };
+enum class Phase : int {
+  preparation = 0,
+  forward = 1,
+  reversed = 2,
+  second_reversal = 3,
+  done = 4
+};
 
 inline const char* to_string(Phase p) {
   switch (p) {
-    case Phase::preparation: return "preparation";
-    case Phase::forward: return "forward";
-    case Phase::reversed: return "reversed";
-    case Phase::second_reversal: return "second_reversal";
-    case Phase::done: return "done";
+    case Phase::preparation:
+      return "preparation";
+    case Phase::forward:
+      return "forward";
+    case Phase::reversed:
+      return "reversed";
+    case Phase::second_reversal:
+      return "second_reversal";
+    case Phase::done:
+      return "done";
   }
   return "?";
 }
@@ -45,7 +56,7 @@ struct ProtocolSettings {
   double shear_rate = 1e-3;  // first preparation rate; rate control: the imposed rate
   double eta_f = 1.0;
   Control control = Control::stress;
-  double sigma = 0.0;        // <= 0: automatic (the prepared state's shear stress)
+  double sigma = 0.0;  // <= 0: automatic (the prepared state's shear stress)
   double preparation_strain = 3.0;
   double preparation_max_strain = 60.0;
   double strain_before_reversal = 10.0;
@@ -53,8 +64,8 @@ struct ProtocolSettings {
   int reversals = 1;
   double arrest_window = 1.0;
   double arrest_threshold = 0.01;
-  double output_every = 0.02;    // strain per row (at the reference rate)
-  double snapshot_every = 1.0;   // strain per snapshot; 0: none
+  double output_every = 0.02;   // strain per row (at the reference rate)
+  double snapshot_every = 1.0;  // strain per snapshot; 0: none
   double phi_tolerance = 1e-3;
   ObservableSettings observables;
 };
@@ -62,16 +73,16 @@ struct ProtocolSettings {
 /// Where a realization stands; plain values, so a checkpoint can store it as it is.
 struct ProtocolProgress {
   Phase phase = Phase::preparation;
-  double shear_rate = 0.0;          // preparation: the current imposed rate
-  double prep_strain = 0.0;         // preparation: strain sheared so far
-  double sigma = 0.0;               // the stress of the forward phase
-  double reference_rate = 0.0;      // <gammadot> of the forward phase (or the preparation's)
+  double shear_rate = 0.0;      // preparation: the current imposed rate
+  double prep_strain = 0.0;     // preparation: strain sheared so far
+  double sigma = 0.0;           // the stress of the forward phase
+  double reference_rate = 0.0;  // <gammadot> of the forward phase (or the preparation's)
   double phase_start_time = 0.0;
   double phase_start_strain = 0.0;
-  double reversal_time = 0.0;       // time of the first reversal
-  double x_top_origin = 0.0;        // strain origin
+  double reversal_time = 0.0;  // time of the first reversal
+  double x_top_origin = 0.0;   // strain origin
   double next_snapshot_strain = 0.0;
-  long rows = 0;                    // time-series rows written
+  long rows = 0;  // time-series rows written
   long snapshots = 0;
   // forward-phase averages over its second half: sums and count
   // (the mean shear rate is the strain gained over the window divided by its duration: the
@@ -80,7 +91,7 @@ struct ProtocolProgress {
   long samples = 0;
   double average_start_time = 0.0, average_start_strain = 0.0;
   double average_end_time = 0.0, average_end_strain = 0.0;
-  double sigma_sum = 0.0;           // preparation: shear-stress sum over the last strain
+  double sigma_sum = 0.0;  // preparation: shear-stress sum over the last strain
   long sigma_samples = 0;
   // verdicts
   int arrested_forward = 0, arrested_reversed = 0, arrested_second = 0;
@@ -141,9 +152,8 @@ class PreparationFailed : public std::runtime_error {
 /// Runs (or continues) the protocol on sim. Throws ProtocolInterrupted when stop becomes true
 /// (after calling checkpoint_due), PreparationFailed when phi cannot be reached.
 template <class Sim>
-RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps,
-                                         ProtocolProgress& pr, const ProtocolSink& sink,
-                                         const std::atomic<bool>& stop,
+RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, ProtocolProgress& pr,
+                                         const ProtocolSink& sink, const std::atomic<bool>& stop,
                                          std::deque<std::pair<double, double>>* history = nullptr) {
   using system_type = typename Sim::system_type;
   static_assert(system_type::has_walls, "the reversal protocol needs walls");
@@ -167,11 +177,15 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps,
   // ---- 2. preparation ---------------------------------------------------------------------------
   if (pr.phase == Phase::preparation) {
     if (pr.shear_rate <= 0.0) pr.shear_rate = ps.shear_rate;
-    const double chunk = 0.1;  // strain per steering step
+    // A steering step lasts 0.1 strain, and at least the time the top wall needs to move by one
+    // particle length under the full pressure (zeta_H <a> / (P L)), so that phi has responded to
+    // the last change of rate before the next one.
+    const double wall_time = sim.system().parameters().wall_drag / (ps.pressure * L);
     while (true) {
       sim.set_driving({Control::pressure, pr.shear_rate, ps.pressure, 0.0});
-      sim.advance_to(sim.time() + chunk / pr.shear_rate);
-      pr.prep_strain += chunk;
+      const double duration = std::max(0.1 / pr.shear_rate, wall_time);
+      sim.advance_to(sim.time() + duration);
+      pr.prep_strain += duration * pr.shear_rate;
       const Observables o = observe();
       const double phi = o.phi;
       if (sink.preparation_row) sink.preparation_row(o);
@@ -187,15 +201,17 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps,
       }
       if (pr.prep_strain >= ps.preparation_strain) {
         if (std::abs(phi - ps.phi_target) < ps.phi_tolerance) break;
-        const double step = std::clamp((phi - ps.phi_target) / 0.01, -0.5, 0.5);
+        const double step = std::clamp((phi - ps.phi_target) / 0.02, -0.25, 0.25);
         pr.shear_rate *= std::exp(step);
       }
-      if (pr.prep_strain >= ps.preparation_max_strain || pr.shear_rate < 1e-9 * ps.shear_rate) {
+      if (pr.prep_strain >= ps.preparation_max_strain || pr.shear_rate < 1e-6 * ps.shear_rate ||
+          pr.shear_rate > 1e4 * ps.shear_rate) {
         std::ostringstream msg;
         msg << "key 'phi' = " << ps.phi_target << " could not be prepared: after a strain of "
-            << pr.prep_strain << " at P_ext = " << ps.pressure << " the packing fraction is "
-            << phi << " at shear rate " << pr.shear_rate
-            << " (a phi above the shear-jamming point cannot be reached; lower phi)";
+            << pr.prep_strain << " at P_ext = " << ps.pressure << " the packing fraction is " << phi
+            << " at shear rate " << pr.shear_rate
+            << " (above the shear-jamming point phi cannot be reached at any rate; far below it "
+            << "only at a larger shear_rate or lower pressure)";
         throw PreparationFailed(msg.str());
       }
       check_stop();
@@ -223,12 +239,13 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps,
     return d;
   };
 
-  // ---- 3. forward, reversed, second reversal -----------------------------------------------------
+  // ---- 3. forward, reversed, second reversal
+  // -----------------------------------------------------
   while (pr.phase != Phase::done) {
     const Phase ph = pr.phase;
     sim.set_driving(driving_for(ph));
-    const double target = ph == Phase::forward ? ps.strain_before_reversal
-                                               : ps.strain_after_reversal;
+    const double target =
+        ph == Phase::forward ? ps.strain_before_reversal : ps.strain_after_reversal;
     const double dt_row = ps.output_every / std::abs(pr.reference_rate);
     bool arrested = false;
     while (true) {
@@ -301,9 +318,9 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps,
   }
   RealizationSummary s = summarize(pr);
   if (ps.reversals >= 2)
-    s.second_verdict = pr.arrested_second ? "arrested after strain " +
-                                                std::to_string(pr.arrest_strain_second)
-                                          : "flowing";
+    s.second_verdict = pr.arrested_second
+                           ? "arrested after strain " + std::to_string(pr.arrest_strain_second)
+                           : "flowing";
   return s;
 }
 

@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# End to end: the shearjam command on a tiny scene writes every output, a run killed mid-way and
+# resumed gives the same time series as an uninterrupted run (bit-identical with a fixed-step
+# integrator), and bad input is rejected with exit code 2 and nothing written.
+set -uo pipefail
+app=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+tiny=(--set particles=16 --set aspect_ratio=2 --set phi=0.8 --set stiffness=100
+      --set shear_rate=0.05 --set integrator=euler --set preparation_strain=0.5
+      --set strain_before_reversal=1 --set strain_after_reversal=0.6 --set output_every=0.05
+      --set snapshot_every=0.5 --set realizations=2 --set threads=2 --set figures=false
+      --set preparation_max_strain=30)
+
+# 1. A complete run writes every output.
+"$app" run "${tiny[@]}" --output "$work/a" --quiet || fail "the tiny run failed"
+for f in scene.ini meta.json summary.csv; do [ -s "$work/a/$f" ] || fail "missing $f"; done
+for r in 000 001; do
+  for f in timeseries.csv preparation.csv snapshots.xyz summary.json checkpoint.bin; do
+    [ -s "$work/a/realization_$r/$f" ] || fail "missing realization_$r/$f"
+  done
+done
+[ "$(wc -l < "$work/a/summary.csv")" -eq 3 ] || fail "summary.csv should have a header and 2 rows"
+grep -qi nan "$work/a/realization_000/timeseries.csv" && fail "NaN written to the time series"
+grep -q '"variant"' "$work/a/meta.json" || fail "meta.json lacks the variant"
+grep -q '^phi = 0.80000000000000004$' "$work/a/scene.ini" || fail "scene.ini lacks resolved phi"
+grep -q '^integrator = euler$' "$work/a/scene.ini" || fail "scene.ini lacks the integrator"
+
+# 2. Killed (SIGKILL, no clean-up) and resumed: the same time series, bit for bit.
+"$app" run "${tiny[@]}" --set checkpoint_every=0.2 --set realizations=1 --output "$work/b" \
+  --quiet &
+pid=$!
+sleep 1.5
+kill -KILL $pid 2>/dev/null
+wait $pid 2>/dev/null
+[ -f "$work/b/realization_000/checkpoint.bin" ] || fail "no checkpoint after 1.5 s"
+"$app" run --resume "$work/b" --quiet || fail "resume failed"
+"$app" run "${tiny[@]}" --set realizations=1 --output "$work/c" --quiet || fail "reference run"
+cmp "$work/b/realization_000/timeseries.csv" "$work/c/realization_000/timeseries.csv" \
+  || fail "resumed time series differs from the uninterrupted one"
+cmp "$work/b/realization_000/snapshots.xyz" "$work/c/realization_000/snapshots.xyz" \
+  || fail "resumed snapshots differ from the uninterrupted ones"
+
+# 3. SIGTERM writes a checkpoint and exits cleanly; the resumed run finishes.
+"$app" run "${tiny[@]}" --set realizations=1 --output "$work/d" --quiet &
+pid=$!
+sleep 1
+kill -TERM $pid
+wait $pid
+rc=$?
+[ $rc -eq 130 ] || [ $rc -eq 0 ] || fail "SIGTERM exit code $rc (expected 130, or 0 if it had finished)"
+"$app" run --resume "$work/d" --quiet || fail "resume after SIGTERM failed"
+cmp "$work/d/realization_000/timeseries.csv" "$work/c/realization_000/timeseries.csv" \
+  || fail "time series after SIGTERM and resume differs"
+
+# 4. Bad input: exit 2, one message naming the key, nothing written.
+expect_rejected() {
+  local what=$1 pattern=$2
+  shift 2
+  out=$("$app" run "$@" --output "$work/bad" --quiet 2>&1)
+  rc=$?
+  [ $rc -eq 2 ] || fail "$what: exit code $rc, expected 2"
+  echo "$out" | grep -q -- "$pattern" || fail "$what: message '$out' does not name '$pattern'"
+  [ -e "$work/bad" ] && fail "$what: wrote $work/bad"
+  return 0
+}
+expect_rejected "unknown key" "unknown key 'partcles'" --set partcles=10
+expect_rejected "out of range" "key 'phi'" --set phi=1.5
+expect_rejected "negative stiffness" "key 'stiffness'" --set stiffness=-5
+expect_rejected "not a number" "key 'particles'" --set particles=many
+expect_rejected "bad choice" "key 'shape'" --set shape=cube
+expect_rejected "too few particles" "key 'particles'" --set particles=2
+expect_rejected "inconsistent" "key 'aspect_ratio'" --set shape=disc --set aspect_ratio=3
+expect_rejected "not compiled" "Nearest compiled variant" --set shape=spherocylinder --set wall_shape=disc
+printf 'phi = 0.85\nbogus = 1\n' > "$work/scene.ini"
+expect_rejected "bad scene file" "scene.ini:2: unknown key 'bogus'" --config "$work/scene.ini"
+
+# 5. An existing run directory is never overwritten without --force.
+before=$(md5sum "$work/a/summary.csv")
+out=$("$app" run "${tiny[@]}" --output "$work/a" --quiet 2>&1)
+[ $? -eq 2 ] || fail "an existing directory must be refused"
+[ "$(md5sum "$work/a/summary.csv")" = "$before" ] || fail "the existing run was modified"
+
+echo "app end to end: all checks passed"
