@@ -12,18 +12,21 @@
 // evaluates the pairs with those poses; the warm-started runs pass a WarmStart per pair, and so
 // does the disc-disc baseline (both sides of a ratio do what a host would make them do).
 // Counters: per_pair_ns = time per contact evaluation (the reported Time is the contact sweeps
-// only, manual timing); pose_per_body_ns = the pose update per body, timed apart; vs_disc_disc =
+// only, manual timing by the thread's CPU clock, so that time descheduled on a shared machine is
+// not counted); pose_per_body_ns = the pose update per body, timed apart; vs_disc_disc =
 // per_pair_ns over the warm-started disc-disc time on its own pool, measured at start-up by the
 // same loop in the same process. disc-disc is the simplest hand-written baseline.
 //
 //   cmake -S . -B build-bench -DSHEARJAM_BUILD_BENCH=ON -DSHEARJAM_BUILD_TESTS=OFF
 //   cmake --build build-bench --target contact_bench && build-bench/bench/contact_bench
+//   (docs/geometry.md: --benchmark_min_time=0.3 --benchmark_repetitions=7
+//    --benchmark_report_aggregates_only=true, the "_min" rows)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <random>
 #include <shearjam/geometry/contact.hpp>
 #include <string>
@@ -112,8 +115,7 @@ void update_poses(const Pool<SI, SJ>& pool, unsigned phase, std::vector<Pose>& p
     const Drift& d = loop[(phase + p) & (kLoopSteps - 1)];
     const double s = pool.scale[p];
     pi_now[p] = pool.pi[p];
-    pj_now[p] =
-        Pose{pool.pj[p].centre + Vec2{s * d.dx, s * d.dy}, pool.pj[p].theta + s * d.dtheta};
+    pj_now[p] = Pose{pool.pj[p].centre + Vec2{s * d.dx, s * d.dy}, pool.pj[p].theta + s * d.dtheta};
   }
 }
 
@@ -131,10 +133,16 @@ double sweep(const Pool<SI, SJ>& pool, const std::vector<Pose>& pi_now,
   return sum;
 }
 
-using Clock = std::chrono::steady_clock;
-double ns_between(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::nano>(b - a).count();
-}
+/// CPU time of this thread: on a shared machine, time spent descheduled is not counted.
+struct Clock {
+  using time_point = double;  // ns
+  static time_point now() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e9 * double(ts.tv_sec) + double(ts.tv_nsec);
+  }
+};
+double ns_between(Clock::time_point a, Clock::time_point b) { return b - a; }
 
 double g_disc_disc_ns = 0.0;  // per pair, warm-started, measured at start-up
 
@@ -195,7 +203,10 @@ void register_pair(const char* name, std::uint64_t seed) {
     const std::string full = std::string("contact/") + name + (warm ? "/warm" : "/cold");
     benchmark::RegisterBenchmark(
         full.c_str(), [warm, seed](benchmark::State& s) { bm_contact<SI, SJ>(s, warm, seed); })
-        ->UseManualTime();
+        ->UseManualTime()
+        ->ComputeStatistics("min", [](const std::vector<double>& v) {
+          return *std::min_element(v.begin(), v.end());
+        });
   }
 }
 

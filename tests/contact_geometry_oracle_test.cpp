@@ -67,12 +67,6 @@ double angle_diff(double x, double y) { return std::abs(std::remainder(x - y, 2.
 /// The angle of the contact normal, in (-pi, pi].
 double angle_of(const ContactGeometry& g) { return std::atan2(g.normal.y(), g.normal.x()); }
 
-/// The pose rotated to angle theta (keeps its axis in step with theta).
-Pose turned(Pose p, double theta) {
-  p.set_theta(theta);
-  return p;
-}
-
 /// Smallest radius of curvature of a shape (a tip of an ellipse, a cap of a spherocylinder).
 template <class S>
 double min_curvature_radius(const S& s) {

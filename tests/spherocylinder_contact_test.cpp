@@ -414,6 +414,110 @@ TEST(DiscSpherocylinderContact, SwappingArgumentsFlipsTheNormal) {
 }
 #endif
 
+#ifdef SHEARJAM_HAVE_CONTACT_UMBRELLA
+// ---- ellipse on a spherocylinder: continuity along the flank and through cap <-> flank -------
+
+/// Largest |change| per unit of the parameter of the contact point and of the contact torques
+/// (k = 1: F_j = delta n) along a one-parameter family of configurations sampled at `n` steps of
+/// `step` from `start`.
+struct Slopes {
+  double point = 0.0, torque = 0.0;
+  int flank = 0, cap = 0;  // samples with the contact on the flank / on a cap of j
+};
+template <class Family>
+Slopes max_slopes(const Ellipse& e, const SC& s, Family family, double start, double step, int n) {
+  Slopes out;
+  auto torques = [&](const Pose& pe, const Pose& ps, const ContactGeometry& g) {
+    const Vec2 Fj = g.overlap() * g.normal;
+    return std::array<double, 2>{cross(g.contact_point - pe.centre, -Fj),
+                                 cross(g.contact_point - ps.centre, Fj)};
+  };
+  auto [pe0, ps0] = family(start);
+  ContactGeometry prev = contact(e, pe0, s, ps0);
+  std::array<double, 2> tprev = torques(pe0, ps0, prev);
+  for (int k = 1; k <= n; ++k) {
+    const auto [pe, ps] = family(start + k * step);
+    const ContactGeometry g = contact(e, pe, s, ps);
+    const std::array<double, 2> t = torques(pe, ps, g);
+    out.point = std::max(out.point, (g.contact_point - prev.contact_point).norm() / step);
+    out.torque =
+        std::max(out.torque, std::max(std::abs(t[0] - tprev[0]), std::abs(t[1] - tprev[1])) / step);
+    (g.radius_j == infinity ? out.flank : out.cap) += g.overlap() > 0.0;
+    prev = g;
+    tprev = t;
+  }
+  return out;
+}
+
+TEST(EllipseSpherocylinderContact, ContactPointAndTorqueAreContinuousAlongTheFlankAndOntoTheCaps) {
+  // j: L = 0.8, r = 0.2, tilted; i: an ellipse at a fixed angle to it, pressed onto the flank with
+  // an overlap of 0.01 and slid from beyond one end to beyond the other (the contact goes cap ->
+  // flank -> cap). The contact point moves with the ellipse (slope ~1 along the flank, at most
+  // ~(rho_i + r_j) / (rho_i + r_j - delta) round a cap) and the torques with it; a rule that
+  // jumped at the end of the flank (an end point, or the flank midpoint) changes the contact
+  // point by O(0.1) in one step: a slope of 1e3 at the coarse step and 1e8 at the fine one.
+  const SC s(2.0, 0.4);
+  const Ellipse e(0.8, 0.3);
+  const Pose ps = pose(0.3, -0.1, 0.2);
+  const Vec2 ej = ps.axis, uj = perp(ej);
+  const double rel = 0.5, delta = 0.01;
+  const Pose flat{Vec2{0.0, 0.0}, ps.theta + rel};
+  const double lift = s.cap_radius() + e.support(uj, flat.theta) - delta;
+  auto slide = [&](double t) {
+    return std::pair<Pose, Pose>{Pose{ps.centre + t * ej + lift * uj, flat.theta}, ps};
+  };
+  // The ellipse's lowest point leaves the flank when its projection passes an end (t = +-L - p).
+  const double p = e.support_point(-uj, flat.theta).dot(ej);
+  const double ends[2] = {0.8 - p, -0.8 - p};
+  constexpr double kBound = 5.0;
+  {
+    const Slopes sl = max_slopes(e, s, slide, -1.3, 2.6 / 20000, 20000);
+    EXPECT_LT(sl.point, kBound);
+    EXPECT_LT(sl.torque, kBound);
+    EXPECT_GT(sl.flank, 1000);  // the sweep really covers the flank and the caps
+    EXPECT_GT(sl.cap, 100);
+  }
+  for (double t0 : ends) {
+    for (double step : {1e-8, 1e-12}) {
+      const Slopes sl = max_slopes(e, s, slide, t0 - 5000 * step, step, 10000);
+      EXPECT_LT(sl.point, kBound) << t0 << " " << step;
+      EXPECT_LT(sl.torque, kBound) << t0 << " " << step;
+      EXPECT_GT(sl.flank, 0) << t0 << " " << step;
+      EXPECT_GT(sl.cap, 0) << t0 << " " << step;
+    }
+  }
+  // Rotating j about its centre with the ellipse held near one end: as the relative angle
+  // changes the contact passes from the flank onto the cap and back. Slope bound per radian:
+  // the contact point moves at about the distance from c_j (~1) times the same curvature factor.
+  const Pose near_end{ps.centre + (ends[0] - 0.01) * ej + lift * uj, flat.theta};
+  auto turn = [&](double gamma) {
+    return std::pair<Pose, Pose>{near_end, Pose{ps.centre, ps.theta + gamma}};
+  };
+  const Slopes coarse = max_slopes(e, s, turn, -0.3, 0.6 / 20000, 20000);
+  EXPECT_LT(coarse.point, kBound);
+  EXPECT_LT(coarse.torque, kBound);
+  EXPECT_GT(coarse.flank, 100);
+  EXPECT_GT(coarse.cap, 100);
+  // Locate the flank -> cap transitions of the turn by bisection, then sweep through each finely.
+  double lo = -0.3, hi = 0.3;
+  const bool flank_lo = contact(e, turn(lo).first, s, turn(lo).second).radius_j == infinity;
+  ASSERT_NE(flank_lo, contact(e, turn(hi).first, s, turn(hi).second).radius_j == infinity);
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    const bool f = contact(e, turn(mid).first, s, turn(mid).second).radius_j == infinity;
+    (f == flank_lo ? lo : hi) = mid;
+  }
+  for (double step : {1e-8, 1e-12}) {
+    const Slopes sl = max_slopes(e, s, turn, lo - 5000 * step, step, 10000);
+    EXPECT_LT(sl.point, kBound) << step;
+    EXPECT_LT(sl.torque, kBound) << step;
+    EXPECT_GT(sl.flank, 0) << step;
+    EXPECT_GT(sl.cap, 0) << step;
+  }
+}
+
+#endif
+
 TEST(SpherocylinderContact, InvariantUnderRigidMotionAndHalfTurnOfTheAxis) {
   std::mt19937_64 rng(19);
   std::uniform_real_distribution<double> U(0.0, 1.0);

@@ -136,7 +136,7 @@ struct SpherocylinderModel {
   /// Flank (+infinity) under the tolerance shared with Spherocylinder::is_flank_normal.
   double radius(const Vec2& n, const SupportValue&) const {
     return has_kinks() && std::abs(n.dot(e)) <= Spherocylinder::flank_normal_tolerance ? infinity
-                                                                                        : r;
+                                                                                       : r;
   }
   double min_radius() const { return r; }
   double angular_scale() const { return r / (r + half); }

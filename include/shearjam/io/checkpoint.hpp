@@ -43,7 +43,7 @@ class CheckpointWriter {
     const auto tmp = path.string() + ".tmp";
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      const char magic[8] = {'S', 'J', 'C', 'K', 0, 0, 0, 1};
+      const char magic[8] = {'S', 'J', 'C', 'K', 0, 0, 0, 2};
       out.write(magic, 8);
       out.write(bytes_.data(), static_cast<std::streamsize>(bytes_.size()));
       out.flush();
@@ -63,7 +63,7 @@ class CheckpointReader {
     if (!in) throw std::runtime_error("cannot read checkpoint " + path.string());
     bytes_.assign(std::istreambuf_iterator<char>(in), {});
     if (bytes_.size() < 8 || bytes_[0] != 'S' || bytes_[1] != 'J' || bytes_[2] != 'C' ||
-        bytes_[3] != 'K' || bytes_[7] != 1)
+        bytes_[3] != 'K' || bytes_[7] != 2)
       throw std::runtime_error("not a shearjam checkpoint (or another version): " + path.string());
     pos_ = 8;
   }
