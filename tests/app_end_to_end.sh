@@ -8,7 +8,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
-tiny=(--set particles=16 --set aspect_ratio=2 --set phi=0.8 --set stiffness=100
+tiny=(--set particles=16 --set aspect_ratio=2 --set phi=0.8 --set box_aspect=2 --set stiffness=100
       --set shear_rate=0.05 --set integrator=euler --set preparation_strain=0.5
       --set strain_before_reversal=1 --set strain_after_reversal=0.6 --set output_every=0.05
       --set snapshot_every=0.5 --set realizations=2 --set threads=2 --set figures=false

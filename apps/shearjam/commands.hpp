@@ -7,8 +7,10 @@
 
 namespace shearjam::app {
 
+int collect_command(const std::vector<std::string>& args);
 int contact_command(const std::vector<std::string>& args);
 int info_command(const std::vector<std::string>& args);
 int run_command(const std::vector<std::string>& args);
+int sweep_command(const std::vector<std::string>& args);
 
 }  // namespace shearjam::app

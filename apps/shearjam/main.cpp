@@ -10,6 +10,9 @@ void usage(std::ostream& out) {
   out << "Usage: shearjam COMMAND [OPTIONS]\n\n"
          "Commands:\n"
          "  run       run the shear-reversal protocol on a scene (the embedded default if none)\n"
+         "  sweep     a study (scene x sweep axes) as one run per point and realization, on local\n"
+         "            cores, GNU parallel hosts or a Slurm job array\n"
+         "  collect   the state of every run of a sweep and their merged summaries\n"
          "  contact   pair contact geometry of shapes read from standard input (--batch)\n"
          "  info      the compiled-in variants and policies\n\n"
          "'shearjam COMMAND --help' describes each command.\n";
@@ -25,6 +28,8 @@ int main(int argc, char** argv) {
   const std::vector<std::string> args(argv + 2, argv + argc);
   try {
     if (command == "run") return shearjam::app::run_command(args);
+    if (command == "sweep") return shearjam::app::sweep_command(args);
+    if (command == "collect") return shearjam::app::collect_command(args);
     if (command == "contact") return shearjam::app::contact_command(args);
     if (command == "info") return shearjam::app::info_command(args);
     if (command == "--help" || command == "-h" || command == "help") {

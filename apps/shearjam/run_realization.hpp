@@ -10,14 +10,17 @@
 #include <iomanip>
 #include <nlohmann/json.hpp>
 #include <policies/boundary/rough_walls.hpp>
+#include <policies/hydro/lubrication.hpp>
 #include <policies/hydro/stokes_drag.hpp>
 #include <random>
 #include <shearjam/io/checkpoint.hpp>
 #include <shearjam/io/xyz.hpp>
+#include <shearjam/newtonian_system.hpp>
 #include <shearjam/protocol/placement.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <shearjam/simulation.hpp>
 #include <sstream>
+#include <type_traits>
 
 #include "run_context.hpp"
 
@@ -71,12 +74,21 @@ inline void check_row(const Observables& o, long realization) {
                            "realization " + std::to_string(realization));
 }
 
-template <class Shape, class WallShape, class Law, class Integrator>
+/// The right-hand side a variant runs: drag-only variants the overdamped engine, lubricated ones
+/// Newtonian dynamics with particle mass (docs/lubrication.md).
+template <class Shape, class Law, class Hydro, class Boundary>
+using system_for = std::conditional_t<Hydro::is_velocity_dependent_pairwise,
+                                      NewtonianSystem<Shape, Law, Hydro, Boundary>,
+                                      OverdampedSystem<Shape, Law, Hydro, Boundary>>;
+
+template <class Shape, class WallShape, class Law, class Integrator, class Hydro = StokesDrag>
 class RealizationRunner {
  public:
   using Boundary = RoughWalls<WallShape>;
-  using Sim = Simulation<Shape, Law, StokesDrag, Boundary, Integrator>;
+  using Sim =
+      Simulation<Shape, Law, Hydro, Boundary, Integrator, system_for<Shape, Law, Hydro, Boundary>>;
   using System = typename Sim::system_type;
+  static constexpr bool newtonian = Hydro::is_velocity_dependent_pairwise;
 
   RealizationRunner(const RunContext& ctx, int index, RealizationStatus& status)
       : ctx_(ctx), index_(index), status_(status), dir_(ctx.output / realization_dir(index)) {}
@@ -183,30 +195,77 @@ class RealizationRunner {
     // box_aspect is L / H of the prepared packing; the placement is taller by phi / phi_initial.
     ps.box_aspect = s.box_aspect * s.phi_initial / s.phi;
     auto placed = place_between_walls<Shape, WallShape>(ps, rng);
-    StokesDrag hydro(StokesDrag::params{s.eta_f});
-    Particles<Shape, StokesDrag> particles;
-    double mean_b = 0.0, dt_auto = infinity;
-    const double k = s.stiffness * s.pressure;
-    for (const auto& sh : placed.shapes) {
-      particles.add(sh, hydro);
-      mean_b += sh.width();
-      const auto& c = particles.hydro.back();
-      // Contact relaxation times: translation zeta / k, rotation zeta_Mr / (k R^2).
-      const double R = sh.bounding_radius();
-      dt_auto = std::min({dt_auto, c.zeta_a / k, c.zeta_b / k, c.zeta_Mr / (k * R * R)});
+    if constexpr (newtonian) {
+      return build_newtonian(placed);
+    } else {
+      StokesDrag hydro(StokesDrag::params{s.eta_f});
+      Particles<Shape, StokesDrag> particles;
+      double mean_b = 0.0, dt_auto = infinity;
+      const double k = s.stiffness * s.pressure;
+      for (const auto& sh : placed.shapes) {
+        particles.add(sh, hydro);
+        mean_b += sh.width();
+        const auto& c = particles.hydro.back();
+        // Contact relaxation times: translation zeta / k, rotation zeta_Mr / (k R^2).
+        const double R = sh.bounding_radius();
+        dt_auto = std::min({dt_auto, c.zeta_a / k, c.zeta_b / k, c.zeta_Mr / (k * R * R)});
+      }
+      mean_b /= static_cast<double>(placed.shapes.size());
+      typename System::params prm;
+      prm.eta_f = s.eta_f;
+      prm.skin = s.skin;
+      System sys(std::move(particles), placed.walls, Law({k}), hydro, prm,
+                 Driving{Control::pressure, s.shear_rate, s.pressure, 0.0});
+      IntegratorSettings is;
+      is.dt = s.dt > 0.0 ? s.dt : 0.1 * dt_auto;
+      is.abs_tol = s.tolerance * mean_b;
+      is.rel_tol = 0.0;
+      is.max_displacement = s.max_displacement * mean_b;
+      return Sim(std::move(sys), placed.state, is);
     }
+  }
+
+  /// Lubricated variants: delta_rough and the cutoff in sqrt(<ab>), the particle density from the
+  /// Stokes number at the preparation's first shear rate, velocities of the affine flow at t = 0.
+  /// Automatic step: 1/20 of the stability limit 2 (c + sqrt(c^2 + k m)) / k of one contact
+  /// (c the drag, m the mass or I / R^2), i.e. 0.2 zeta / k in the overdamped limit.
+  template <class Placed>
+  Sim build_newtonian(Placed& placed) const {
+    const Scene& s = ctx_.scene;
+    double mean_ab = 0.0, mean_b = 0.0;
+    for (const auto& sh : placed.shapes) {
+      mean_ab += sh.length() * sh.width();
+      mean_b += sh.width();
+    }
+    mean_ab /= static_cast<double>(placed.shapes.size());
     mean_b /= static_cast<double>(placed.shapes.size());
+    const double sqrt_ab = std::sqrt(mean_ab);
+    Hydro hydro({s.eta_f, s.roughness * sqrt_ab, s.lubrication_cutoff * sqrt_ab});
+    Particles<Shape, Hydro> particles;
     typename System::params prm;
     prm.eta_f = s.eta_f;
     prm.skin = s.skin;
+    prm.density = density_from_stokes(s.stokes_number, s.eta_f, s.shear_rate, sqrt_ab);
+    const double k = s.stiffness * s.pressure;
+    double dt_auto = infinity;
+    auto limit = [&](double c, double m) { return 0.1 * (c + std::sqrt(c * c + k * m)) / k; };
+    for (const auto& sh : placed.shapes) {
+      particles.add(sh, hydro);
+      const auto& c = particles.hydro.back();
+      const double R = sh.bounding_radius();
+      const double m = prm.density * sh.area(), I = prm.density * second_moment_of_area(sh);
+      dt_auto = std::min({dt_auto, limit(std::min(c.zeta_a, c.zeta_b), m),
+                          limit(c.zeta_Mr / (R * R), I / (R * R))});
+    }
     System sys(std::move(particles), placed.walls, Law({k}), hydro, prm,
                Driving{Control::pressure, s.shear_rate, s.pressure, 0.0});
     IntegratorSettings is;
-    is.dt = s.dt > 0.0 ? s.dt : 0.1 * dt_auto;
+    is.dt = s.dt > 0.0 ? s.dt : dt_auto;
     is.abs_tol = s.tolerance * mean_b;
     is.rel_tol = 0.0;
     is.max_displacement = s.max_displacement * mean_b;
-    return Sim(std::move(sys), placed.state, is);
+    state_type x0 = sys.initial_state(placed.state);
+    return Sim(std::move(sys), std::move(x0), is);
   }
 
   void write_headers() {

@@ -8,6 +8,7 @@ const std::vector<Variant>& compiled_variants() {
     register_ellipse_variants(v);
     register_disc_variants(v);
     register_other_variants(v);
+    register_lubrication_variants(v);
     return v;
   }();
   return all;

@@ -26,5 +26,6 @@ const Variant* find_variant(const Scene& scene, std::string& nearest);
 void register_ellipse_variants(std::vector<Variant>&);
 void register_disc_variants(std::vector<Variant>&);
 void register_other_variants(std::vector<Variant>&);
+void register_lubrication_variants(std::vector<Variant>&);
 
 }  // namespace shearjam::app

@@ -10,7 +10,9 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
 #include <policies/hydro/hydrodynamics_concept.hpp>
@@ -44,12 +46,13 @@ class OverdampedSystem {
     double eta_f = 1.0;    // fluid viscosity (2D: force time / length)
     double skin = 0.3;     // Verlet skin, length units
     double wall_drag = 0;  // zeta_H of the top wall in y under pressure control (0: automatic)
+    int threads = 1;       // threads of the right-hand side; results do not depend on it
   };
 
   OverdampedSystem(particles_type particles, Boundary boundary, Law law, Hydro hydro, params prm,
                    Driving driving)
       : particles_(std::move(particles)),
-        forces_(particles_.shape, std::move(boundary), law, prm.skin),
+        forces_(particles_.shape, std::move(boundary), law, prm.skin, 0.0, prm.threads),
         hydro_(hydro),
         prm_(prm),
         driving_(driving) {
@@ -83,35 +86,39 @@ class OverdampedSystem {
     EvaluationRecord rec;
     rec.time = t;
     rec.evaluations = record_.evaluations + 1;
-    forces_.compute(particles_.shape, x, rec);
-
-    // Driving closure: the shear rate and the motion of the top wall.
+    // Driving closure: the shear rate and the motion of the top wall, from the wall forces.
     double gammadot = driving_.shear_rate;
     double height_rate = 0.0;
-    double height = 0.0;
-    if constexpr (has_walls) {
-      height = x[3 * n_ + 1];
-      const double L = forces_.boundary().length();
-      if (driving_.control == Control::stress) {
-        gammadot = (driving_.sigma * L + rec.force_top.x()) / (prm_.eta_f * L);
-      } else if (driving_.control == Control::pressure) {
-        height_rate = (rec.force_top.y() - driving_.pressure * L) / prm_.wall_drag;
+    auto closure = [&](const EvaluationRecord& r) {
+      if constexpr (has_walls) {
+        const double L = forces_.boundary().length();
+        if (driving_.control == Control::stress) {
+          gammadot = (driving_.sigma * L + r.force_top.x()) / (prm_.eta_f * L);
+        } else if (driving_.control == Control::pressure) {
+          height_rate = (r.force_top.y() - driving_.pressure * L) / prm_.wall_drag;
+        }
       }
-    }
-    rec.shear_rate = gammadot;
-
-    for (std::int32_t i = 0; i < n_; ++i) {
+    };
+    // Velocities, particle by particle as soon as its force is summed (in parallel).
+    std::uint8_t bad = 0;  // any non-finite velocity (set by any thread; only ever to 1)
+    std::atomic_ref<std::uint8_t> any_bad(bad);
+    auto velocity = [&](std::int32_t i) {
       const double yi = x[3 * i + 1];
       const BodyVelocity v = velocity_of(i, x[3 * i + 2], yi, gammadot);
       dxdt[3 * i] = v.velocity.x();
       dxdt[3 * i + 1] = v.velocity.y();
       dxdt[3 * i + 2] = v.omega;
-    }
+      if (!std::isfinite(v.velocity.x() + v.velocity.y() + v.omega))
+        any_bad.store(1, std::memory_order_relaxed);
+    };
+    forces_.compute(particles_.shape, x, rec, closure, velocity);
+    rec.shear_rate = gammadot;
     if constexpr (has_walls) {
-      dxdt[3 * n_] = gammadot * height;
+      dxdt[3 * n_] = gammadot * x[3 * n_ + 1];
       dxdt[3 * n_ + 1] = height_rate;
+      if (!std::isfinite(dxdt[3 * n_] + dxdt[3 * n_ + 1])) bad = 1;
     }
-    check_finite(dxdt, t);
+    if (bad) check_finite(dxdt, t);  // names the first bad entry and throws
     record_ = rec;
   }
 
@@ -120,14 +127,26 @@ class OverdampedSystem {
   /// rate of the evaluation that produced dxdt.
   double displacement_rate(const state_type& x, const state_type& dxdt) const {
     const double g = record_.shear_rate;
-    double rate = 0.0;
-    for (std::int32_t i = 0; i < n_; ++i) {
+    const auto& radius = forces_.bounding_radii();
+    // max is exact: the same for any number of threads.
+    double rate = forces_.parallel_max(n_, [&](std::int32_t i) {
       const double vx = dxdt[3 * i] - g * x[3 * i + 1], vy = dxdt[3 * i + 1];
-      rate = std::max(rate, std::sqrt(vx * vx + vy * vy) +
-                                std::abs(dxdt[3 * i + 2]) * forces_.bounding_radii()[i]);
-    }
+      return std::sqrt(vx * vx + vy * vy) + std::abs(dxdt[3 * i + 2]) * radius[i];
+    });
     if constexpr (has_walls) rate = std::max(rate, std::abs(dxdt[3 * n_ + 1]));
     return rate;
+  }
+
+  /// Threads of the right-hand side (the results do not depend on it).
+  /// min_particles: below it one thread does the work (see ContactForceField::set_threads).
+  void set_threads(int threads, std::int32_t min_particles = 4096) {
+    prm_.threads = std::max(1, threads);
+    forces_.set_threads(prm_.threads, min_particles);
+  }
+  /// Bytes held by the system's per-particle and per-pair data (capacities).
+  std::size_t memory_bytes() const {
+    return forces_.memory_bytes() + particles_.shape.capacity() * sizeof(Shape) +
+           particles_.hydro.capacity() * sizeof(typename Hydro::particle_constants);
   }
 
   // ---- access ----------------------------------------------------------------------------------
@@ -186,7 +205,7 @@ class OverdampedSystem {
   }
 
   particles_type particles_;
-  ContactForceField<Shape, Law, Boundary> forces_;
+  mutable ContactForceField<Shape, Law, Boundary> forces_;  // mutable: its thread pool
   Hydro hydro_;
   params prm_;
   Driving driving_;

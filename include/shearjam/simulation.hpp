@@ -1,4 +1,6 @@
-// Simulation<Shape, ContactLaw, Hydrodynamics, Boundary, Integrator>: a composed run.
+// Simulation<Shape, ContactLaw, Hydrodynamics, Boundary, Integrator[, System]>: a composed run.
+// System defaults to the overdamped right-hand side; NewtonianSystem (newtonian_system.hpp) is the
+// other host, with particle mass and lubrication.
 //
 // It owns the system (the right-hand side), the state, the time and the stepper, and advances
 // them segment by segment: advance_to(t) steps until exactly t, keeping the neighbour list valid
@@ -13,7 +15,8 @@
 namespace shearjam {
 
 template <ShapePolicy Shape, ContactLawPolicy ContactLaw, HydrodynamicsPolicy Hydrodynamics,
-          BoundaryPolicy Boundary, IntegratorPolicy Integrator>
+          BoundaryPolicy Boundary, IntegratorPolicy Integrator,
+          class System = OverdampedSystem<Shape, ContactLaw, Hydrodynamics, Boundary>>
 class Simulation {
  public:
   // ---- the table of contents of a run --------------------------------------------------------
@@ -23,7 +26,7 @@ class Simulation {
   using boundary_type = Boundary;                         // walls (or none), periodic in x
   using wall_shape_type = typename Boundary::wall_shape;  // shape of the wall particles
   using integrator_type = Integrator;                     // odeint stepper policy
-  using system_type = OverdampedSystem<Shape, ContactLaw, Hydrodynamics, Boundary>;
+  using system_type = System;                             // the right-hand side
   using particles_type = typename system_type::particles_type;
   using stepping_type = typename Integrator::stepping;  // one accepted step at a time
   using state_type = shearjam::state_type;              // flat (x, y, theta)... (+ walls)

@@ -8,18 +8,127 @@
 // exerts the torque (contact point - c) x F on each (no torque work for discs).
 //
 // Other pairwise effects (lubrication) reuse the same loop through visit_pairs().
+//
+// Speed and determinism (compute()):
+// - Poses are made once per body and evaluation (the trigonometry of an orientation is paid once
+//   per particle, not once per pair; a disc's pose has none), in the neighbour list's rank order
+//   (cells), so the pair loop walks memory almost linearly; the results are handed out in the
+//   user's particle order.
+// - The sum of the forces on a particle is taken in the order of the pair list, whatever the
+//   number of threads: with T threads the pairs are cut into T contiguous chunks; a chunk adds
+//   its contributions directly to the particles that no earlier chunk touches and defers the
+//   others into a small buffer, which is added afterwards in pair order. The wall forces and the
+//   overlap statistics are summed per fixed block of pairs (independent of T), then over the
+//   blocks in order. So the forces, the shear rate under stress control and every output are
+//   bit-identical for any thread count (tests/thread_determinism_test.cpp).
+// - The threads are a small persistent pool owned by the force field (no thread is created per
+//   step); nothing is allocated per evaluation once the buffers have grown.
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
+#include <memory>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <stdexcept>
+#include <thread>
 #include <vector>
 
 namespace shearjam {
+
+namespace detail {
+
+/// A fixed set of worker threads that run one job at a time: run(f) calls f(t) for t = 0..size-1,
+/// f(0) on the calling thread, and returns when all have finished. Workers spin briefly between
+/// jobs, then sleep on an atomic wait. An exception thrown by f(t) is rethrown by run(), the one
+/// of the lowest t first (the one a serial loop over t would have met first).
+class WorkerPool {
+ public:
+  explicit WorkerPool(int threads) : errors_(static_cast<std::size_t>(std::max(1, threads))) {
+    for (int t = 1; t < threads; ++t) workers_.emplace_back([this, t] { work(t); });
+  }
+  WorkerPool(const WorkerPool&) = delete;
+  WorkerPool& operator=(const WorkerPool&) = delete;
+  ~WorkerPool() {
+    stop_.store(true, std::memory_order_relaxed);
+    generation_.fetch_add(1, std::memory_order_release);
+    generation_.notify_all();
+    for (auto& w : workers_) w.join();
+  }
+  int size() const { return static_cast<int>(workers_.size()) + 1; }
+
+  template <class F>
+  void run(F& f) {
+    job_ = [](void* c, int t) { (*static_cast<F*>(c))(t); };
+    context_ = &f;
+    pending_.store(static_cast<int>(workers_.size()), std::memory_order_relaxed);
+    generation_.fetch_add(1, std::memory_order_release);
+    generation_.notify_all();
+    call(0);
+    for (int spin = 0;; ++spin) {
+      const int left = pending_.load(std::memory_order_acquire);
+      if (left == 0) break;
+      if (spin < spin_limit)
+        pause();
+      else
+        pending_.wait(left, std::memory_order_acquire);
+    }
+    for (auto& e : errors_)
+      if (e) {
+        std::exception_ptr first = e;
+        for (auto& x : errors_) x = nullptr;
+        std::rethrow_exception(first);
+      }
+  }
+
+ private:
+  static constexpr int spin_limit = 4000;
+  static void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+  void call(int t) {
+    try {
+      job_(context_, t);
+    } catch (...) {
+      errors_[static_cast<std::size_t>(t)] = std::current_exception();
+    }
+  }
+  void work(int t) {
+    unsigned seen = 0;
+    while (true) {
+      unsigned g;
+      for (int spin = 0;; ++spin) {
+        g = generation_.load(std::memory_order_acquire);
+        if (g != seen) break;
+        if (spin < spin_limit)
+          pause();
+        else
+          generation_.wait(seen, std::memory_order_acquire);
+      }
+      seen = g;
+      if (stop_.load(std::memory_order_relaxed)) return;
+      call(t);
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) pending_.notify_one();
+    }
+  }
+
+  std::vector<std::thread> workers_;
+  std::vector<std::exception_ptr> errors_;
+  std::atomic<unsigned> generation_{0};
+  std::atomic<int> pending_{0};
+  std::atomic<bool> stop_{false};
+  void (*job_)(void*, int) = nullptr;
+  void* context_ = nullptr;
+};
+
+}  // namespace detail
 
 /// What the last evaluation found, for observables and diagnostics.
 struct EvaluationRecord {
@@ -41,9 +150,11 @@ class ContactForceField {
   using wall_shape_type = typename Boundary::wall_shape;
   static constexpr bool has_walls = Boundary::has_walls;
   static constexpr bool contact_torques = Shape::has_orientation;
+  /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
+  static constexpr std::size_t block_pairs = 256;
 
   ContactForceField(const std::vector<Shape>& shapes, Boundary boundary, Law law, double skin,
-                    double margin = 0.0)
+                    double margin = 0.0, int threads = 1)
       : boundary_(std::move(boundary)), law_(law), skin_(skin), margin_(margin) {
     n_ = static_cast<std::int32_t>(shapes.size());
     if constexpr (has_walls) {
@@ -53,23 +164,96 @@ class ContactForceField {
     const std::size_t bodies = static_cast<std::size_t>(n_ + n_bottom_ + n_top_);
     radius_.resize(bodies);
     for (std::int32_t i = 0; i < n_; ++i) radius_[i] = shapes[i].bounding_radius();
-    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w)
+    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
       radius_[n_ + w] = wall_shape(w).bounding_radius();
+      wall_shapes_.push_back(wall_shape(w));
+      if constexpr (has_walls) {
+        const auto& p = w < n_bottom_ ? boundary_.bottom[w] : boundary_.top[w - n_bottom_];
+        wall_base_.push_back(Pose{Vec2{p.x, p.y}, p.theta});
+      }
+    }
     body_x_.resize(bodies);
     body_y_.resize(bodies);
     fx_.resize(n_);
     fy_.resize(n_);
     torque_.resize(n_);
     contact_count_.resize(n_);
+    ranked_.resize(bodies);
+    rfx_.resize(n_);
+    rfy_.resize(n_);
+    rtorque_.resize(n_);
+    rcount_.resize(n_);
+    radius_ranked_.resize(bodies);
+    set_threads(threads);
+  }
+
+  // ---- threads -------------------------------------------------------------------------------
+  /// Threads used by compute() and the host's per-particle loops; the results do not depend on
+  /// it. The pool is started at the first evaluation that needs it.
+  /// Below min_particles flowing particles a single thread does the work (a step is then too
+  /// short to share, and a shared machine may not schedule the worker in time); the results are
+  /// the same either way.
+  void set_threads(int threads, std::int32_t min_particles = 4096) {
+    threads_ = n_ >= min_particles ? std::max(1, threads) : 1;
+    requested_threads_ = std::max(1, threads);
+    if (pool_.pool && pool_.pool->size() != threads_) pool_.pool.reset();
+    prepared_generation_ = -1;
+  }
+  /// Threads in use (1 below the particle threshold) and as requested.
+  int threads() const { return threads_; }
+  int requested_threads() const { return requested_threads_; }
+
+  /// Calls f(begin, end) on T contiguous ranges of [0, count), in parallel.
+  template <class F>
+  void parallel_ranges(std::int32_t count, F&& f) {
+    if (threads_ == 1 || count < 2 * threads_) {
+      f(std::int32_t{0}, count);
+      return;
+    }
+    auto job = [&](int t) { f(range_begin(count, t), range_begin(count, t + 1)); };
+    pool().run(job);
+  }
+  /// max over i in [0, count) of f(i) (exact, so independent of the threads).
+  template <class F>
+  double parallel_max(std::int32_t count, F&& f) {
+    auto range_max = [&](std::int32_t b, std::int32_t e) {
+      double m = 0.0;
+      for (std::int32_t i = b; i < e; ++i) m = std::max(m, f(i));
+      return m;
+    };
+    if (threads_ == 1 || count < 2 * threads_) return range_max(0, count);
+    double part[max_threads] = {};
+    auto job = [&](int t) {
+      part[t] = range_max(range_begin(count, t), range_begin(count, t + 1));
+    };
+    pool().run(job);
+    double m = 0.0;
+    for (int t = 0; t < threads_; ++t) m = std::max(m, part[t]);
+    return m;
   }
 
   // ---- neighbour list ------------------------------------------------------------------------
   /// Rebuild the list if any body moved more than skin / 2 since the last build. Between steps
   /// only, never inside a stepper stage. Returns true when it rebuilt.
   bool refresh_neighbours(const state_type& x) {
-    body_positions(x);
-    if (!neighbours_.needs_rebuild(body_x_, body_y_)) return false;
-    neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_);
+    const auto& rx = neighbours_.reference_x();
+    const auto& ry = neighbours_.reference_y();
+    if (rx.size() != static_cast<std::size_t>(n_ + n_bottom_ + n_top_) ||
+        neighbours_.skin() != skin_) {
+      force_rebuild(x);
+      return true;
+    }
+    double d2 = parallel_max(n_, [&](std::int32_t i) {
+      const double dx = x[3 * i] - rx[i], dy = x[3 * i + 1] - ry[i];
+      return dx * dx + dy * dy;
+    });
+    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
+      const Vec2 c = wall_centre(x, w);
+      const double dx = c.x() - rx[n_ + w], dy = c.y() - ry[n_ + w];
+      d2 = std::max(d2, dx * dx + dy * dy);
+    }
+    if (!(2.0 * std::sqrt(d2) > skin_)) return false;
+    force_rebuild(x);
     return true;
   }
   void force_rebuild(const state_type& x) {
@@ -85,7 +269,7 @@ class ContactForceField {
     const double L = boundary_.length();
     for (NeighbourPair& pair : neighbours_.pairs()) {
       const std::int32_t i = pair.i, j = pair.j;
-      const Pose pose_i{Vec2{x[3 * i], x[3 * i + 1]}, x[3 * i + 2]};
+      const Pose pose_i = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
       auto visit = [&](const auto& shape_j, Pose pose_j, bool wall) {
         double dx = pose_j.centre.x() - pose_i.centre.x();
         const double shift = L * std::nearbyint(dx / L);
@@ -97,7 +281,7 @@ class ContactForceField {
         v(pair, pose_i, shape_j, pose_j, wall);
       };
       if (j < n_) {
-        visit(shapes[j], Pose{Vec2{x[3 * j], x[3 * j + 1]}, x[3 * j + 2]}, false);
+        visit(shapes[j], make_pose(x[3 * j], x[3 * j + 1], x[3 * j + 2]), false);
       } else if constexpr (has_walls) {
         visit(wall_shape(j - n_), wall_pose(x, j - n_), true);
       }
@@ -106,18 +290,52 @@ class ContactForceField {
 
   /// Contact forces, torques and counts at state x; wall totals and statistics into rec.
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec) {
-    std::fill(fx_.begin(), fx_.end(), 0.0);
-    std::fill(fy_.begin(), fy_.end(), 0.0);
-    std::fill(torque_.begin(), torque_.end(), 0.0);
-    std::fill(contact_count_.begin(), contact_count_.end(), 0);
-    visit_pairs(shapes, x, 0.0,
-                [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j,
-                    const Pose& pose_j, bool wall) {
-                  const ContactGeometry g =
-                      contact(shapes[pair.i], pose_i, shape_j, pose_j, &pair.warm);
-                  if (g.signed_distance >= 0.0) return;
-                  apply(pair, g, pose_i, pose_j, wall, rec);
-                });
+    compute(
+        shapes, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {});
+  }
+  /// The same, then on_record(rec) once (serially), then per_particle(i) for every flowing
+  /// particle i once its fx()[i], fy()[i], torque()[i] and contact_counts()[i] are final, in
+  /// parallel over particles (per_particle must only write data of particle i).
+  template <class OnRecord, class PerParticle>
+  void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec,
+               OnRecord&& on_record, PerParticle&& per_particle) {
+    prepare();
+    const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
+    const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
+    if (threads_ == 1) {
+      load_poses(x, 0, n_, true);
+      pairs_in_blocks<false>(shapes, 0, blocks, 0);
+    } else {
+      auto load = [&](int t) { load_poses(x, range_begin(n_, t), range_begin(n_, t + 1), t == 0); };
+      pool().run(load);
+      auto pairs = [&](int t) {
+        pairs_in_blocks<true>(shapes, chunk_block_[t], chunk_block_[t + 1], defer_begin_[t]);
+      };
+      pool().run(pairs);
+      apply_deferred();
+    }
+    for (std::int32_t k = 0; k < blocks; ++k) {
+      const BlockStats& s = block_stats_[k];
+      rec.overlap_sum += s.overlap_sum;
+      rec.overlap_max = std::max(rec.overlap_max, s.overlap_max);
+      rec.contacts_flowing += s.contacts_flowing;
+      rec.contacts_wall += s.contacts_wall;
+      rec.force_top += Vec2{s.top_x, s.top_y};
+      rec.force_bottom += Vec2{s.bottom_x, s.bottom_y};
+    }
+    on_record(static_cast<const EvaluationRecord&>(rec));
+    const bool identity = neighbours_.order().empty();
+    const std::int32_t* order = neighbours_.order().data();
+    parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
+      for (std::int32_t a = b; a < e; ++a) {
+        const std::int32_t i = identity ? a : order[a];
+        fx_[i] = rfx_[a];
+        fy_[i] = rfy_[a];
+        torque_[i] = rtorque_[a];
+        contact_count_[i] = rcount_[a];
+        per_particle(i);
+      }
+    });
   }
 
   // ---- access ----------------------------------------------------------------------------------
@@ -134,6 +352,16 @@ class ContactForceField {
   std::int32_t particle_count() const { return n_; }
   std::int32_t wall_count() const { return n_bottom_ + n_top_; }
   std::int32_t bottom_wall_count() const { return n_bottom_; }
+
+  /// Bytes held by the force field and its neighbour list (capacities), for memory reports.
+  std::size_t memory_bytes() const {
+    auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+    return neighbours_.memory_bytes() + bytes(radius_) + bytes(radius_ranked_) + bytes(body_x_) +
+           bytes(body_y_) + bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) +
+           bytes(ranked_) + bytes(rfx_) + bytes(rfy_) + bytes(rtorque_) + bytes(rcount_) +
+           bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) +
+           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_);
+  }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x.
   Pose wall_pose(const state_type& x, std::int32_t w) const {
@@ -161,42 +389,240 @@ class ContactForceField {
   }
 
  private:
+  static constexpr int max_threads = 64;
+
+  /// A body's pose; a shape without orientation skips the trigonometry of the axis (its
+  /// geometry never reads the axis).
+  static Pose make_pose(double x, double y, double theta) {
+    if constexpr (Shape::has_orientation) {
+      return Pose{Vec2{x, y}, theta};
+    } else {
+      Pose p;
+      p.centre = Vec2{x, y};
+      p.theta = theta;
+      return p;
+    }
+  }
+
+  /// Centre of wall body w for a state x (wall_pose without the orientation).
+  Vec2 wall_centre(const state_type& x, std::int32_t w) const {
+    Vec2 c = wall_base_[w].centre;
+    if (w >= n_bottom_) c += Vec2{x[3 * n_], x[3 * n_ + 1]};
+    return c;
+  }
+
+  struct BlockStats {
+    double overlap_sum = 0.0, overlap_max = 0.0;
+    long contacts_flowing = 0, contacts_wall = 0;
+    double top_x = 0.0, top_y = 0.0, bottom_x = 0.0, bottom_y = 0.0;
+  };
+  /// A contribution held back because an earlier chunk adds to the same particle.
+  struct Deferred {
+    double fx = 0.0, fy = 0.0, torque_a = 0.0, torque_b = 0.0;
+    bool contact = false;
+  };
+  /// Copyable holder: a copy of the force field starts its own pool when it needs one.
+  struct PoolHolder {
+    std::unique_ptr<detail::WorkerPool> pool;
+    PoolHolder() = default;
+    PoolHolder(const PoolHolder&) {}
+    PoolHolder& operator=(const PoolHolder&) {
+      pool.reset();
+      return *this;
+    }
+    PoolHolder(PoolHolder&&) noexcept = default;
+    PoolHolder& operator=(PoolHolder&&) noexcept = default;
+  };
+
+  detail::WorkerPool& pool() {
+    if (!pool_.pool) pool_.pool = std::make_unique<detail::WorkerPool>(threads_);
+    return *pool_.pool;
+  }
+  std::int32_t range_begin(std::int32_t count, int t) const {
+    return static_cast<std::int32_t>(static_cast<long long>(count) * t / threads_);
+  }
+  int thread_of(std::int32_t count, std::int32_t begin) const {
+    for (int t = 0; t < threads_; ++t)
+      if (range_begin(count, t) == begin) return t;
+    return 0;
+  }
+
+  /// Derived data of a new list (or a new thread count): ranked radii, the chunks and which
+  /// contributions each chunk defers. Allocates only when the list grew.
+  void prepare() {
+    if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
+    prepared_generation_ = neighbours_.generation();
+    prepared_threads_ = threads_;
+    const auto& order = neighbours_.order();
+    for (std::int32_t a = 0; a < n_; ++a) radius_ranked_[a] = radius_[order.empty() ? a : order[a]];
+    for (std::int32_t w = n_; w < n_ + n_bottom_ + n_top_; ++w) radius_ranked_[w] = radius_[w];
+    const auto& slots = neighbours_.slots();
+    const std::size_t P = slots.size();
+    const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
+    block_stats_.resize(static_cast<std::size_t>(blocks));
+    chunk_block_.assign(static_cast<std::size_t>(threads_) + 1, 0);
+    defer_begin_.assign(static_cast<std::size_t>(threads_) + 1, 0);
+    if (threads_ == 1) return;
+    for (int t = 0; t <= threads_; ++t)
+      chunk_block_[t] = static_cast<std::int32_t>(static_cast<long long>(blocks) * t / threads_);
+    first_chunk_.assign(static_cast<std::size_t>(n_), -1);
+    defer_mask_.assign(P, 0);
+    defer_pairs_.clear();
+    for (int t = 0; t < threads_; ++t) {
+      defer_begin_[t] = static_cast<std::int32_t>(defer_pairs_.size());
+      const std::size_t p0 = static_cast<std::size_t>(chunk_block_[t]) * block_pairs;
+      const std::size_t p1 =
+          std::min(P, static_cast<std::size_t>(chunk_block_[t + 1]) * block_pairs);
+      for (std::size_t p = p0; p < p1; ++p) {
+        const PairSlot& s = slots[p];
+        std::uint8_t mask = 0;
+        if (first_chunk_[s.a] < 0) first_chunk_[s.a] = t;
+        if (first_chunk_[s.a] != t) mask |= 1;
+        if (s.b < n_) {
+          if (first_chunk_[s.b] < 0) first_chunk_[s.b] = t;
+          if (first_chunk_[s.b] != t) mask |= 2;
+        }
+        defer_mask_[p] = mask;
+        if (mask) defer_pairs_.push_back(static_cast<std::int32_t>(p));
+      }
+    }
+    defer_begin_[threads_] = static_cast<std::int32_t>(defer_pairs_.size());
+    defer_buffer_.resize(defer_pairs_.size());
+  }
+
+  /// Ranked poses of flowing particles [a0, a1) (and of the walls), zeroed ranked sums.
+  void load_poses(const state_type& x, std::int32_t a0, std::int32_t a1, bool walls) {
+    const auto& order = neighbours_.order();
+    const bool identity = order.empty();
+    for (std::int32_t a = a0; a < a1; ++a) {
+      const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
+      ranked_[a] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+      rfx_[a] = 0.0;
+      rfy_[a] = 0.0;
+      rtorque_[a] = 0.0;
+      rcount_[a] = 0;
+    }
+    if constexpr (has_walls) {
+      if (!walls) return;
+      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
+        Pose p = wall_base_[w];
+        if (w >= n_bottom_) p.centre += Vec2{x[3 * n_], x[3 * n_ + 1]};
+        ranked_[n_ + w] = p;
+      }
+    }
+  }
+
+  /// The pair loop over blocks [k0, k1). Deferring: contributions flagged in defer_mask_ go to
+  /// defer_buffer_ from index d, in pair order.
+  template <bool Deferring>
+  void pairs_in_blocks(const std::vector<Shape>& shapes, std::int32_t k0, std::int32_t k1,
+                       std::int32_t d) {
+    auto& pairs = neighbours_.pairs();
+    const PairSlot* slots = neighbours_.slots().data();
+    const std::size_t P = pairs.size();
+    const bool cached = neighbours_.shifts_cached();
+    const double L = boundary_.length();
+    const Pose* poses = ranked_.data();
+    const double* radius = radius_ranked_.data();
+    for (std::int32_t k = k0; k < k1; ++k) {
+      BlockStats s;
+      const std::size_t p1 = std::min(P, static_cast<std::size_t>(k + 1) * block_pairs);
+      for (std::size_t p = static_cast<std::size_t>(k) * block_pairs; p < p1; ++p) {
+        const PairSlot slot = slots[p];
+        const Pose& pose_a = poses[slot.a];
+        const Pose& image_b = poses[slot.b];
+        const double shift =
+            cached ? slot.shift : L * std::nearbyint((image_b.centre.x() - pose_a.centre.x()) / L);
+        const double dx = (image_b.centre.x() - shift) - pose_a.centre.x();
+        const double dy = image_b.centre.y() - pose_a.centre.y();
+        const double reach = radius[slot.a] + radius[slot.b];
+        const std::uint8_t mask = Deferring ? defer_mask_[p] : 0;
+        Deferred* out =
+            (Deferring && mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
+        if (Deferring && out) *out = Deferred{};
+        if (dx * dx + dy * dy >= reach * reach) continue;  // bounding circles apart
+        Pose pose_b;  // the image of b nearest to a, built in registers (no partial store)
+        pose_b.centre = Vec2{image_b.centre.x() - shift, image_b.centre.y()};
+        pose_b.theta = image_b.theta;
+        pose_b.axis = image_b.axis;
+        NeighbourPair& pair = pairs[p];
+        const bool wall = slot.b >= n_;
+        const ContactGeometry g =
+            wall ? contact(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_], pose_b, &pair.warm)
+                 : contact(shapes[pair.i], pose_a, shapes[pair.j], pose_b, &pair.warm);
+        if (g.signed_distance >= 0.0) continue;
+        const double delta = -g.signed_distance;
+        const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
+        double ta = 0.0, tb = 0.0;
+        if constexpr (contact_torques) {
+          ta = cross(g.contact_point - pose_a.centre, f);
+          tb = cross(g.contact_point - pose_b.centre, f);
+        }
+        s.overlap_sum += delta;
+        s.overlap_max = std::max(s.overlap_max, delta);
+        if (Deferring && out) *out = Deferred{f.x(), f.y(), ta, tb, true};
+        if (!(mask & 1)) {
+          rfx_[slot.a] -= f.x();
+          rfy_[slot.a] -= f.y();
+          if constexpr (contact_torques) rtorque_[slot.a] -= ta;
+          ++rcount_[slot.a];
+        }
+        if (!wall) {
+          if (!(mask & 2)) {
+            rfx_[slot.b] += f.x();
+            rfy_[slot.b] += f.y();
+            if constexpr (contact_torques) rtorque_[slot.b] += tb;
+            ++rcount_[slot.b];
+          }
+          ++s.contacts_flowing;
+        } else {
+          ++s.contacts_wall;
+          if (slot.b - n_ < n_bottom_) {
+            s.bottom_x += f.x();
+            s.bottom_y += f.y();
+          } else {
+            s.top_x += f.x();
+            s.top_y += f.y();
+          }
+        }
+      }
+      block_stats_[static_cast<std::size_t>(k)] = s;
+    }
+  }
+
+  /// Adds the deferred contributions in pair order (chunk by chunk, so after every direct one).
+  void apply_deferred() {
+    const PairSlot* slots = neighbours_.slots().data();
+    for (std::size_t q = 0; q < defer_pairs_.size(); ++q) {
+      const Deferred& c = defer_buffer_[q];
+      if (!c.contact) continue;
+      const std::int32_t p = defer_pairs_[q];
+      const PairSlot& s = slots[p];
+      const std::uint8_t mask = defer_mask_[static_cast<std::size_t>(p)];
+      if (mask & 1) {
+        rfx_[s.a] -= c.fx;
+        rfy_[s.a] -= c.fy;
+        if constexpr (contact_torques) rtorque_[s.a] -= c.torque_a;
+        ++rcount_[s.a];
+      }
+      if (mask & 2) {
+        rfx_[s.b] += c.fx;
+        rfy_[s.b] += c.fy;
+        if constexpr (contact_torques) rtorque_[s.b] += c.torque_b;
+        ++rcount_[s.b];
+      }
+    }
+  }
+
   void body_positions(const state_type& x) {
     for (std::int32_t i = 0; i < n_; ++i) {
       body_x_[i] = x[3 * i];
       body_y_[i] = x[3 * i + 1];
     }
     for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
-      const Pose p = wall_pose(x, w);
-      body_x_[n_ + w] = p.centre.x();
-      body_y_[n_ + w] = p.centre.y();
-    }
-  }
-
-  void apply(const NeighbourPair& pair, const ContactGeometry& g, const Pose& pose_i,
-             const Pose& pose_j, bool wall, EvaluationRecord& rec) {
-    const double delta = -g.signed_distance;
-    const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
-    const std::int32_t i = pair.i;
-    fx_[i] -= f.x();
-    fy_[i] -= f.y();
-    if constexpr (contact_torques) torque_[i] -= cross(g.contact_point - pose_i.centre, f);
-    rec.overlap_sum += delta;
-    rec.overlap_max = std::max(rec.overlap_max, delta);
-    ++contact_count_[i];
-    if (!wall) {
-      const std::int32_t j = pair.j;
-      fx_[j] += f.x();
-      fy_[j] += f.y();
-      if constexpr (contact_torques) torque_[j] += cross(g.contact_point - pose_j.centre, f);
-      ++contact_count_[j];
-      ++rec.contacts_flowing;
-    } else {
-      ++rec.contacts_wall;
-      if (pair.j - n_ < n_bottom_)
-        rec.force_bottom += f;
-      else
-        rec.force_top += f;
+      const Vec2 c = wall_centre(x, w);
+      body_x_[n_ + w] = c.x();
+      body_y_[n_ + w] = c.y();
     }
   }
 
@@ -207,6 +633,19 @@ class ContactForceField {
   NeighbourList neighbours_;
   std::vector<double> radius_, body_x_, body_y_, fx_, fy_, torque_;
   std::vector<std::int32_t> contact_count_;
+  // Rank-ordered working arrays (flowing particles by rank, then the walls).
+  std::vector<Pose> ranked_, wall_base_;
+  std::vector<wall_shape_type> wall_shapes_;
+  std::vector<double> radius_ranked_, rfx_, rfy_, rtorque_;
+  std::vector<std::int32_t> rcount_;
+  // Blocks, chunks and deferred contributions.
+  std::vector<BlockStats> block_stats_;
+  std::vector<std::int32_t> chunk_block_, defer_begin_, first_chunk_, defer_pairs_;
+  std::vector<std::uint8_t> defer_mask_;
+  std::vector<Deferred> defer_buffer_;
+  int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
+  long prepared_generation_ = -1;
+  PoolHolder pool_;
 };
 
 }  // namespace shearjam

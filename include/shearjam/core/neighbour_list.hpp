@@ -7,8 +7,16 @@
 // (the distance of a pair then changes by less than the skin), so the host rebuilds it between
 // steps when max_displacement > skin / 2 and never inside a stepper stage.
 //
-// Pairs are sorted by (i, j); the warm starts of pairs present in the previous list are carried
-// over, so a rebuild does not throw away the common-normal angles of persisting contacts.
+// Locality: the flowing particles are ranked in cell order (rows of cells along x, bottom to top;
+// order() maps rank -> particle, rank() particle -> rank) and the pairs are listed in that order,
+// each pair once, in the user's numbering (i < j, or j a wall body), with its slot: the ranks of
+// its two bodies (walls keep their index n_flowing + w) and the periodic shift of j's image. The
+// host keeps its per-body arrays in rank order, so the pair loop walks memory almost linearly
+// whatever order the user numbered the particles in; the user's numbering is never changed.
+//
+// The warm starts of pairs present in the previous list are carried over, so a rebuild does not
+// throw away the common-normal angles of persisting contacts. A rebuild allocates nothing once
+// the vectors have grown to their working size.
 #pragma once
 
 #include <algorithm>
@@ -23,6 +31,13 @@ struct NeighbourPair {
   std::int32_t i = 0;  // flowing particle
   std::int32_t j = 0;  // flowing particle (j > i) or wall body index (j >= n_flowing)
   WarmStart warm;
+};
+
+/// Where the host finds the two bodies of a pair in its rank-ordered arrays.
+struct PairSlot {
+  std::int32_t a = 0;  // rank of pair.i
+  std::int32_t b = 0;  // rank of pair.j, or pair.j itself for a wall body
+  double shift = 0.0;  // x of j's image nearest to i is x_j - shift (valid when shifts_cached())
 };
 
 class NeighbourList {
@@ -44,13 +59,15 @@ class NeighbourList {
     const int nx = std::max(1, static_cast<int>(std::floor(box_length / cell)));
     const int ny = std::max(1, static_cast<int>(std::floor((y_max - y_min) / cell)) + 1);
     const double cx = box_length / nx;
+    // The cached image shift stays the nearest image while the bodies move less than the skin.
+    shifts_cached_ = box_length >= 2.0 * cell + 4.0 * skin;
     // Counting sort of bodies into cells.
     cell_start_.assign(static_cast<std::size_t>(nx) * ny + 1, 0);
     cell_of_.resize(n);
     for (std::int32_t k = 0; k < n; ++k) {
       double xw = x[k] - box_length * std::floor(x[k] / box_length);
-      int ix = std::min(nx - 1, static_cast<int>(xw / cx));
-      int iy = std::min(ny - 1, static_cast<int>((y[k] - y_min) / cell));
+      int ix = std::min(nx - 1, std::max(0, static_cast<int>(xw / cx)));
+      int iy = std::min(ny - 1, std::max(0, static_cast<int>((y[k] - y_min) / cell)));
       cell_of_[k] = iy * nx + ix;
       ++cell_start_[cell_of_[k] + 1];
     }
@@ -58,12 +75,33 @@ class NeighbourList {
     members_.resize(n);
     fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
     for (std::int32_t k = 0; k < n; ++k) members_[fill_[cell_of_[k]]++] = k;
+    // Ranks: flowing particles in cell order.
+    order_.resize(n_flowing);
+    rank_.resize(n_flowing);
+    std::int32_t r = 0;
+    for (std::int32_t m = 0; m < n; ++m)
+      if (members_[m] < n_flowing) {
+        order_[r] = members_[m];
+        rank_[members_[m]] = r++;
+      }
 
+    // Index of the previous list by particle, for the warm-start carry-over.
     old_.swap(pairs_);
+    old_start_.assign(static_cast<std::size_t>(n_flowing) + 1, 0);
+    for (const auto& p : old_)
+      if (p.i < n_flowing) ++old_start_[p.i + 1];
+    for (std::size_t k = 1; k < old_start_.size(); ++k) old_start_[k] += old_start_[k - 1];
+    old_index_.resize(old_.size());
+    fill_.assign(old_start_.begin(), old_start_.end() - 1);
+    for (std::int32_t k = 0; k < static_cast<std::int32_t>(old_.size()); ++k)
+      if (old_[k].i < n_flowing) old_index_[fill_[old_[k].i]++] = k;
+
     pairs_.clear();
-    std::vector<std::int32_t>& partners = partners_;
-    for (std::int32_t i = 0; i < n_flowing; ++i) {
-      partners.clear();
+    slots_.clear();
+    auto body_rank = [&](std::int32_t k) { return k < n_flowing ? rank_[k] : k; };
+    for (std::int32_t a = 0; a < n_flowing; ++a) {
+      const std::int32_t i = order_[a];
+      partners_.clear();
       const int ix = cell_of_[i] % nx, iy = cell_of_[i] / nx;
       for (int dy = -1; dy <= 1; ++dy) {
         const int jy = iy + dy;
@@ -72,31 +110,39 @@ class NeighbourList {
           const int jx = ((ix + dx) % nx + nx) % nx;
           const int c = jy * nx + jx;
           for (std::int32_t m = cell_start_[c]; m < cell_start_[c + 1]; ++m) {
-            const std::int32_t j = members_[m];
-            if (j <= i) continue;
-            double ddx = x[j] - x[i];
+            const std::int32_t k = members_[m];
+            if (k == i || body_rank(k) < a) continue;  // each pair once, from its lower rank
+            double ddx = x[k] - x[i];
             ddx -= box_length * std::nearbyint(ddx / box_length);
-            const double ddy = y[j] - y[i];
-            const double reach = radius[i] + radius[j] + margin + skin;
-            if (ddx * ddx + ddy * ddy < reach * reach) partners.push_back(j);
+            const double ddy = y[k] - y[i];
+            const double reach = radius[i] + radius[k] + margin + skin;
+            if (ddx * ddx + ddy * ddy < reach * reach) partners_.push_back(body_rank(k));
           }
         }
       }
-      std::sort(partners.begin(), partners.end());
-      partners.erase(std::unique(partners.begin(), partners.end()), partners.end());
-      for (std::int32_t j : partners) pairs_.push_back({i, j, {}});
+      std::sort(partners_.begin(), partners_.end());
+      partners_.erase(std::unique(partners_.begin(), partners_.end()), partners_.end());
+      for (std::int32_t b : partners_) {
+        const std::int32_t k = b < n_flowing ? order_[b] : b;
+        // User numbering: i < j for two flowing particles, the wall body second.
+        const bool swap = k < n_flowing && k < i;
+        NeighbourPair p{swap ? k : i, swap ? i : k, {}};
+        const double sdx = x[p.j] - x[p.i];
+        slots_.push_back(
+            {swap ? b : a, swap ? a : b, box_length * std::nearbyint(sdx / box_length)});
+        for (std::int32_t o = old_start_[p.i]; o < old_start_[p.i + 1]; ++o)
+          if (old_[old_index_[o]].j == p.j) {
+            p.warm = old_[old_index_[o]].warm;
+            break;
+          }
+        pairs_.push_back(p);
+      }
     }
-    // Carry warm starts over from the previous list (both sorted by (i, j)).
-    std::size_t o = 0;
-    for (auto& p : pairs_) {
-      while (o < old_.size() && (old_[o].i < p.i || (old_[o].i == p.i && old_[o].j < p.j))) ++o;
-      if (o < old_.size() && old_[o].i == p.i && old_[o].j == p.j) p.warm = old_[o].warm;
-    }
-    // Split point between flowing-flowing and flowing-wall pairs is not needed: the host checks
-    // j >= n_flowing. Remember reference positions for the displacement criterion.
+    // Remember reference positions for the displacement criterion.
     ref_x_ = x;
     ref_y_ = y;
     ++builds_;
+    ++generation_;
   }
 
   /// Largest displacement of any body since the last build.
@@ -120,25 +166,57 @@ class NeighbourList {
     long builds = 0;
   };
   Snapshot snapshot() const { return {pairs_, ref_x_, ref_y_, skin_, builds_}; }
+  /// The pairs come back in their listed order (the force sums do not change); until the next
+  /// build the ranks are the identity and image shifts are taken at each evaluation.
   void restore(Snapshot s) {
     pairs_ = std::move(s.pairs);
     ref_x_ = std::move(s.ref_x);
     ref_y_ = std::move(s.ref_y);
     skin_ = s.skin;
     builds_ = s.builds;
+    order_.clear();
+    rank_.clear();
+    slots_.clear();
+    for (const auto& p : pairs_) slots_.push_back({p.i, p.j, 0.0});
+    shifts_cached_ = false;
+    ++generation_;
   }
 
   std::vector<NeighbourPair>& pairs() { return pairs_; }
   const std::vector<NeighbourPair>& pairs() const { return pairs_; }
+  /// Ranked positions of the pairs' bodies, parallel to pairs().
+  const std::vector<PairSlot>& slots() const { return slots_; }
+  /// rank -> flowing particle; empty after a restore (identity).
+  const std::vector<std::int32_t>& order() const { return order_; }
+  /// flowing particle -> rank; empty after a restore (identity).
+  const std::vector<std::int32_t>& rank() const { return rank_; }
+  bool shifts_cached() const { return shifts_cached_; }
+  /// Centres of all bodies at the last build.
+  const std::vector<double>& reference_x() const { return ref_x_; }
+  const std::vector<double>& reference_y() const { return ref_y_; }
   long builds() const { return builds_; }
+  /// Changes whenever the pairs or their slots change (build or restore).
+  long generation() const { return generation_; }
   double skin() const { return skin_; }
+
+  /// Bytes held by this list (capacities), for memory reports.
+  std::size_t memory_bytes() const {
+    auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+    return bytes(pairs_) + bytes(old_) + bytes(slots_) + bytes(cell_start_) + bytes(fill_) +
+           bytes(cell_of_) + bytes(members_) + bytes(partners_) + bytes(order_) + bytes(rank_) +
+           bytes(old_start_) + bytes(old_index_) + bytes(ref_x_) + bytes(ref_y_);
+  }
 
  private:
   std::vector<NeighbourPair> pairs_, old_;
-  std::vector<std::int32_t> cell_start_, fill_, cell_of_, members_, partners_;
+  std::vector<PairSlot> slots_;
+  std::vector<std::int32_t> cell_start_, fill_, cell_of_, members_, partners_, order_, rank_,
+      old_start_, old_index_;
   std::vector<double> ref_x_, ref_y_;
   double skin_ = 0.0;
+  bool shifts_cached_ = false;
   long builds_ = 0;
+  long generation_ = 0;
 };
 
 }  // namespace shearjam

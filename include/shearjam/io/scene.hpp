@@ -41,6 +41,10 @@ struct Scene {
   double stiffness = 1e3;               // k / P (preparation pressure)
   double eta_f = 1.0;
   std::string hydrodynamics = "drag";  // drag, lubrication
+  // lubrication (docs/lubrication.md): Newtonian dynamics with particle mass
+  double stokes_number = 2.5e-3;     // St = rho gammadot sqrt(<ab>) / eta_f, gammadot = shear_rate
+  double roughness = 0.025;          // delta_rough / sqrt(<ab>)
+  double lubrication_cutoff = 0.25;  // outer cutoff on the gap h_c / sqrt(<ab>)
   // driving
   std::string control = "stress";  // stress, rate, pressure (the main runs)
   std::string sigma = "auto";      // stress control: auto (the prepared state's) or > 0
@@ -178,6 +182,11 @@ inline const std::vector<KeySpec>& key_specs() {
       SJ_DOUBLE(stiffness, 0.0, 1e9, true, "(0, 1e9]", "k / P_ext"),
       SJ_DOUBLE(eta_f, 0.0, 1e9, true, "(0, 1e9]", "fluid viscosity (the viscosity unit)"),
       SJ_CHOICE(hydrodynamics, "drag only, or drag plus lubrication", {"drag", "lubrication"}),
+      SJ_DOUBLE(stokes_number, 0.0, 1.0, false, "[0, 1]",
+                "lubrication: St = rho gammadot sqrt(<ab>) / eta_f (0: overdamped limit)"),
+      SJ_DOUBLE(roughness, 0.0, 0.5, true, "(0, 0.5]", "lubrication: delta_rough / sqrt(<ab>)"),
+      SJ_DOUBLE(lubrication_cutoff, 0.0, 5.0, true, "(0, 5]",
+                "lubrication: outer cutoff on the gap / sqrt(<ab>)"),
       SJ_CHOICE(control, "driving of the main runs", {"stress", "rate", "pressure"}),
       KeySpec{"sigma", "shear stress of the stress-controlled runs: auto or > 0",
               [](Scene& s, const std::string& v) {
@@ -193,7 +202,7 @@ inline const std::vector<KeySpec>& key_specs() {
       SJ_DOUBLE(pressure, 0.0, 1e9, true, "(0, 1e9]", "P_ext of the preparation"),
       SJ_CHOICE(integrator, "odeint stepper policy",
                 {"capped_euler", "euler", "runge_kutta4", "runge_kutta_cash_karp54",
-                 "runge_kutta_dopri5", "runge_kutta_dopri5_dense"}),
+                 "runge_kutta_dopri5", "runge_kutta_dopri5_dense", "semi_implicit_euler"}),
       SJ_DOUBLE(tolerance, 0.0, 1e-1, true, "(0, 0.1]", "error tolerance of controlled steppers"),
       SJ_DOUBLE(dt, 0.0, 1e6, false, "0 (automatic) or > 0", "time step of fixed steppers"),
       SJ_DOUBLE(max_displacement, 0.0, 0.5, true, "(0, 0.5]", "capped Euler: step cap / <b>"),
@@ -275,8 +284,13 @@ inline void validate_scene(const Scene& s) {
   if (s.boundary == "walls" && s.particles < 4)
     throw SceneError("key 'particles' = " + std::to_string(s.particles) +
                      " is too few for walls (allowed: >= 4)");
-  if (s.hydrodynamics == "lubrication")
-    throw SceneError("key 'hydrodynamics' = lubrication is not compiled in yet (allowed: drag)");
+  if (s.hydrodynamics == "lubrication" && s.boundary != "walls")
+    throw SceneError("key 'hydrodynamics' = lubrication with boundary = " + s.boundary +
+                     " (allowed: walls)");
+  if (s.hydrodynamics == "drag" && s.integrator == "semi_implicit_euler")
+    throw SceneError(
+        "key 'integrator' = semi_implicit_euler with hydrodynamics = drag (allowed: with "
+        "hydrodynamics = lubrication, the Newtonian runs)");
 }
 
 /// Reads "key = value" lines into the scene; errors name the file and line.

@@ -248,9 +248,12 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
         ph == Phase::forward ? ps.strain_before_reversal : ps.strain_after_reversal;
     const double dt_row = ps.output_every / std::abs(pr.reference_rate);
     bool arrested = false;
+    // A phase ends on the row that reaches its target strain; under rate control the rows land on
+    // the target exactly, up to round-off in the strain, which must not add one more row.
+    const double target_reached = target - 1e-9 * std::max(target, ps.output_every);
     while (true) {
       const double gained = std::abs(strain_now() - pr.phase_start_strain);
-      if (gained >= target) break;
+      if (gained >= target_reached) break;
       sim.advance_to(sim.time() + dt_row);
       const Observables o = observe();
       const double rescaled = (sim.time() - pr.reversal_time) * pr.reference_rate;

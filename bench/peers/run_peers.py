@@ -1,0 +1,99 @@
+#!/usr/bin/python3
+"""Peer benchmark: LAMMPS and shearjam on equivalent sheared disc scenes, in one invocation.
+
+Usage: bench/peers/run_peers.py [--build build-perf] [--sizes 900,10000,100000] [--repeat 2]
+
+For each N it runs LAMMPS (bench/peers/discs.in, serial `lmp`) and shearjam's peer_bench
+(bench/peer_bench.cpp: Euler, one force evaluation per step) and prints the time per
+particle-step of each and their ratio. The machine may be shared: both wall time and CPU time
+are reported (LAMMPS: "Loop time" times its "% CPU use"; shearjam: Google Benchmark's process
+CPU time), with the load average before each run. Ratios are taken within one repeat.
+The shearjam scene also reports spherocylinders and ellipses (alpha = 3) and two threads.
+"""
+import argparse, json, os, re, subprocess, sys, tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+GRID = {900: (30, 30), 10000: (100, 100), 100000: (400, 250)}
+
+
+def load():
+    return open('/proc/loadavg').read().split()[0]
+
+
+def lammps(n):
+    nx, ny = GRID[n]
+    steps = max(400, int(1e7 / n))
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, 'screen')
+        subprocess.run(['lmp', '-in', os.path.join(HERE, 'discs.in'), '-var', 'nx', str(nx),
+                        '-var', 'ny', str(ny), '-var', 'warm', str(steps // 2), '-var', 'steps',
+                        str(steps), '-log', 'none', '-screen', out], check=True, cwd=d,
+                       env=dict(os.environ, OMP_NUM_THREADS='1'))
+        text = open(out).read()
+    loops = re.findall(r'Loop time of ([0-9.e+-]+) on 1 procs for (\d+) steps with (\d+) atoms',
+                       text)
+    cpu = re.findall(r'([0-9.]+)% CPU use', text)
+    neighs = re.findall(r'Ave neighs/atom = ([0-9.]+)', text)
+    builds = re.findall(r'Neighbor list builds = (\d+)', text)
+    t, s, atoms = float(loops[-1][0]), int(loops[-1][1]), int(loops[-1][2])
+    wall = t / (s * atoms) * 1e9
+    return {'wall_ns': wall, 'cpu_ns': wall * float(cpu[-1]) / 100.0, 'atoms': atoms,
+            'pairs_per_particle': float(neighs[-1]),
+            'rebuild_every': s / max(1, int(builds[-1]))}
+
+
+def shearjam(build, name, n, threads):
+    exe = os.path.join(build, 'bench', 'peer_bench')
+    with tempfile.NamedTemporaryFile(suffix='.json') as f:
+        subprocess.run([exe, f'--benchmark_filter=^{name}/{n}/{threads}/', '--benchmark_out=' +
+                        f.name, '--benchmark_out_format=json'], check=True,
+                       stdout=subprocess.DEVNULL)
+        b = json.load(open(f.name))['benchmarks'][0]
+    wall = 1e9 / b['items_per_second']
+    return {'wall_ns': wall, 'cpu_ns': wall * b['cpu_time'] / b['real_time'],
+            'pairs_per_particle': b['pairs_per_particle'],
+            'rebuild_every': b['rebuild_every']}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--build', default=os.path.join(ROOT, 'build-perf'))
+    ap.add_argument('--sizes', default='900,10000,100000')
+    ap.add_argument('--repeat', type=int, default=1)
+    ap.add_argument('--shapes', default='Discs,Spherocylinders,Ellipses')
+    a = ap.parse_args()
+    sizes = [int(s) for s in a.sizes.split(',')]
+    print('| repeat | N | load | LAMMPS ns/pstep wall (cpu) | shearjam discs 1 thr wall (cpu) '
+          '| ratio wall (cpu) | shearjam 2 thr wall | speed-up 2/1 wall | pairs/particle '
+          'LAMMPS, shearjam | steps/rebuild LAMMPS, shearjam |')
+    print('|' + '---|' * 10)
+    other = []
+    for r in range(a.repeat):
+        for n in sizes:
+            ld = load()
+            lm = lammps(n)
+            s1 = shearjam(a.build, 'Discs', n, 1)
+            s2 = shearjam(a.build, 'Discs', n, 2)
+            print(f"| {r} | {n} | {ld} | {lm['wall_ns']:.1f} ({lm['cpu_ns']:.1f}) | "
+                  f"{s1['wall_ns']:.1f} ({s1['cpu_ns']:.1f}) | "
+                  f"{s1['wall_ns'] / lm['wall_ns']:.2f} ({s1['cpu_ns'] / lm['cpu_ns']:.2f}) | "
+                  f"{s2['wall_ns']:.1f} | {s1['wall_ns'] / s2['wall_ns']:.2f} | "
+                  f"{lm['pairs_per_particle']:.2f}, {s1['pairs_per_particle']:.2f} | "
+                  f"{lm['rebuild_every']:.0f}, {s1['rebuild_every']:.0f} |", flush=True)
+            for shape in a.shapes.split(','):
+                if shape == 'Discs':
+                    continue
+                sh = shearjam(a.build, shape, n, 1)
+                other.append((r, n, shape, load(), sh, s1))
+    print()
+    print('| repeat | N | shape (alpha 3) | load | shearjam 1 thr wall (cpu) ns/pstep | '
+          'vs shearjam discs, cpu |')
+    print('|' + '---|' * 6)
+    for r, n, shape, ld, sh, s1 in other:
+        print(f"| {r} | {n} | {shape} | {ld} | {sh['wall_ns']:.1f} ({sh['cpu_ns']:.1f}) | "
+              f"{sh['cpu_ns'] / s1['cpu_ns']:.2f} |")
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,93 @@
+// labels: unit
+// The neighbour list misses no pair: after random displacements below skin / 2, every pair whose
+// bounding circles are within reach is listed (brute force over all pairs, periodic seam and wall
+// bodies included), and the ranks are a permutation that maps each pair's slot to its bodies.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <set>
+#include <shearjam/core/neighbour_list.hpp>
+#include <utility>
+
+namespace shearjam {
+namespace {
+
+TEST(NeighbourList, AfterDisplacementsBelowHalfTheSkinEveryPairInReachIsListed) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double L = 20.0, H = 15.0, skin = 0.4;
+  const std::int32_t n = 300, walls = 20;
+  std::vector<double> x, y, r;
+  for (std::int32_t i = 0; i < n; ++i) {
+    // Unwrapped positions: some far outside [0, L), as states are never wrapped.
+    x.push_back(L * u(rng) + L * std::floor(4.0 * u(rng) - 2.0));
+    y.push_back(0.5 + (H - 1.0) * u(rng));
+    r.push_back(0.25 + 0.5 * u(rng));
+  }
+  for (std::int32_t w = 0; w < walls; ++w) {
+    x.push_back((w + 0.5) * L / walls);
+    y.push_back(w % 2 ? 0.0 : H);
+    r.push_back(0.5);
+  }
+  int seam_pairs = 0;
+  for (int trial = 0; trial < 5; ++trial) {
+    NeighbourList list;
+    list.build(x, y, r, n, L, skin, 0.0);
+    std::vector<double> xm = x, ym = y;
+    for (std::int32_t k = 0; k < n + walls; ++k) {
+      const double a = 2.0 * pi * u(rng), d = 0.499 * skin * u(rng);
+      xm[k] += d * std::cos(a);
+      ym[k] += d * std::sin(a);
+    }
+    ASSERT_FALSE(list.needs_rebuild(xm, ym));
+    std::set<std::pair<int, int>> listed;
+    const auto& pairs = list.pairs();
+    const auto& slots = list.slots();
+    ASSERT_EQ(pairs.size(), slots.size());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const auto& q = pairs[p];
+      EXPECT_TRUE(q.j >= n || q.i < q.j);
+      EXPECT_TRUE(listed.insert({q.i, q.j}).second) << "pair listed twice";
+      EXPECT_EQ(list.order()[slots[p].a], q.i);
+      EXPECT_EQ(slots[p].b < n ? list.order()[slots[p].b] : slots[p].b, q.j);
+      // The cached shift is the nearest image after the displacements too.
+      const double dx = xm[q.j] - xm[q.i];
+      ASSERT_TRUE(list.shifts_cached());
+      EXPECT_EQ(slots[p].shift, L * std::nearbyint(dx / L));
+    }
+    for (std::int32_t i = 0; i < n; ++i)
+      for (std::int32_t j = i + 1; j < n + walls; ++j) {
+        double dx = xm[j] - xm[i];
+        dx -= L * std::nearbyint(dx / L);
+        const double dy = ym[j] - ym[i], reach = r[i] + r[j];
+        if (dx * dx + dy * dy >= reach * reach) continue;
+        EXPECT_TRUE(listed.count({i, j})) << "missed pair " << i << " " << j;
+        if (std::abs(xm[j] - xm[i] - dx) > 0.5 * L) ++seam_pairs;
+      }
+    x = xm;
+    y = ym;
+  }
+  EXPECT_GT(seam_pairs, 20) << "no pair met across the periodic seam: the test is vacuous";
+}
+
+TEST(NeighbourList, WarmStartsOfPersistingPairsSurviveARebuild) {
+  std::vector<double> x{0.0, 0.9, 5.0}, y{0.0, 0.0, 0.0}, r{0.5, 0.5, 0.5};
+  NeighbourList list;
+  list.build(x, y, r, 3, 50.0, 0.3, 0.0);
+  ASSERT_EQ(list.pairs().size(), 1u);
+  list.pairs()[0].warm.store(Vec2{0.6, 0.8});
+  x[2] = 1.7;  // a new pair (1, 2) appears
+  list.build(x, y, r, 3, 50.0, 0.3, 0.0);
+  ASSERT_EQ(list.pairs().size(), 2u);
+  for (const auto& p : list.pairs()) {
+    if (p.i == 0 && p.j == 1) {
+      EXPECT_TRUE(p.warm.valid);
+      EXPECT_EQ(p.warm.ny, 0.8);
+    } else {
+      EXPECT_FALSE(p.warm.valid);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace shearjam

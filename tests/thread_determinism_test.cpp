@@ -1,0 +1,163 @@
+// labels: unit dynamics
+// Thread-count independence: the right-hand side and whole runs are bit-identical for 1, 2 and 3
+// threads (every force summed in pair order, statistics in fixed blocks), and the right-hand side
+// allocates nothing once its buffers have grown.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+
+#include <bench/peers/scene.hpp>
+
+namespace {
+std::atomic<long> allocations{0};
+}  // namespace
+
+// A counting replacement of the global allocation functions (malloc/free underneath, which GCC's
+// -Wmismatched-new-delete cannot see through).
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t size) {
+  allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size ? size : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace shearjam {
+namespace {
+
+bool same_bits(const state_type& a, const state_type& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+/// A dense lattice scene (phi = 0.84) with its overlaps partly relaxed: enough pairs for many
+/// blocks per chunk and many particles shared between the chunks.
+template <class Shape>
+auto dense_scene(Control control) {
+  bench::SceneSettings s;
+  s.particles = 600;
+  s.aspect = 3.0;
+  s.control = control;
+  s.shear_rate = 0.5;
+  s.dt = 1e-4;
+  IntegratorSettings is;
+  is.max_displacement = 0.02;
+  return bench::make_scene<Shape, CappedEuler>(s, is);
+}
+
+template <class T>
+class ThreadCount : public ::testing::Test {};
+using Shapes = ::testing::Types<Disc, Ellipse>;
+TYPED_TEST_SUITE(ThreadCount, Shapes);
+
+TYPED_TEST(ThreadCount, TheRightHandSideIsBitIdenticalForAnyNumberOfThreads) {
+  auto sim = dense_scene<TypeParam>(Control::stress);
+  sim.advance_to(0.05);  // let the placement overlaps relax a little: many contacts, all kinds
+  const auto& x = sim.state();
+  state_type reference;
+  EvaluationRecord ref_rec;
+  std::vector<std::int32_t> ref_counts;
+  for (int threads : {1, 2, 3}) {
+    auto sys = sim.system();
+    sys.set_threads(threads, 0);
+    sys.force_rebuild(x);
+    state_type dxdt(x.size());
+    sys.evaluate(x, dxdt, 0.0);
+    const EvaluationRecord& rec = sys.last_evaluation();
+    ASSERT_GT(rec.contacts_flowing, 300);
+    ASSERT_GT(rec.contacts_wall, 10);
+    if (threads == 1) {
+      reference = dxdt;
+      ref_rec = rec;
+      ref_counts = sys.contact_counts();
+      continue;
+    }
+    EXPECT_TRUE(same_bits(dxdt, reference)) << threads << " threads";
+    EXPECT_TRUE(same_bits(rec.shear_rate, ref_rec.shear_rate));
+    EXPECT_TRUE(same_bits(rec.force_top.x(), ref_rec.force_top.x()));
+    EXPECT_TRUE(same_bits(rec.force_bottom.y(), ref_rec.force_bottom.y()));
+    EXPECT_TRUE(same_bits(rec.overlap_sum, ref_rec.overlap_sum));
+    EXPECT_EQ(rec.contacts_flowing, ref_rec.contacts_flowing);
+    EXPECT_EQ(sys.contact_counts(), ref_counts);
+  }
+}
+
+TYPED_TEST(ThreadCount, AStressControlledRunIsBitIdenticalForAnyNumberOfThreads) {
+  state_type reference;
+  for (int threads : {1, 2}) {
+    auto sim = dense_scene<TypeParam>(Control::stress);
+    sim.system().set_threads(threads, 0);
+    sim.advance_to(0.3);  // many steps and several neighbour-list rebuilds
+    ASSERT_GT(sim.system().neighbours().builds(), 2);
+    if (threads == 1)
+      reference = sim.state();
+    else
+      EXPECT_TRUE(same_bits(sim.state(), reference)) << threads << " threads";
+  }
+}
+
+TEST(ThreadCount, TheSumsMatchAPlainSerialLoopOverThePairs) {
+  // The deferred contributions really land: the forces equal a direct loop over the list.
+  auto sim = dense_scene<Ellipse>(Control::rate);
+  sim.advance_to(0.05);
+  auto sys = sim.system();
+  sys.set_threads(2, 0);
+  sys.force_rebuild(sim.state());
+  state_type dxdt(sim.state().size());
+  sys.evaluate(sim.state(), dxdt, 0.0);
+  auto forces = sys.contact_forces();
+  const std::int32_t n = sys.particle_count();
+  std::vector<double> fx(n, 0.0), fy(n, 0.0);
+  const auto& shapes = sys.particles().shape;
+  forces.visit_pairs(
+      shapes, sim.state(), 0.0,
+      [&](NeighbourPair& p, const Pose& pi, const auto& sj, const Pose& pj, bool wall) {
+        WarmStart w = p.warm;
+        const ContactGeometry g = contact(shapes[p.i], pi, sj, pj, &w);
+        if (g.signed_distance >= 0.0) return;
+        const Vec2 f = sys.contact_law().force(-g.signed_distance) * g.normal;
+        fx[p.i] -= f.x();
+        fy[p.i] -= f.y();
+        if (!wall) {
+          fx[p.j] += f.x();
+          fy[p.j] += f.y();
+        }
+      });
+  double scale = 0.0;
+  for (std::int32_t i = 0; i < n; ++i) scale = std::max(scale, std::abs(fx[i]));
+  ASSERT_GT(scale, 0.0);
+  for (std::int32_t i = 0; i < n; ++i) {
+    EXPECT_NEAR(sys.contact_forces().fx()[i], fx[i], 1e-9 * scale) << i;
+    EXPECT_NEAR(sys.contact_forces().fy()[i], fy[i], 1e-9 * scale) << i;
+  }
+}
+
+TEST(Allocation, TheRightHandSideAllocatesNothingOnceWarm) {
+  for (int threads : {1, 2}) {
+    auto sim = dense_scene<Ellipse>(Control::stress);
+    sim.system().set_threads(threads, 0);
+    sim.advance_to(0.02);  // buffers grown, pool started
+    auto& sys = sim.system();
+    state_type dxdt(sim.state().size());
+    sys.evaluate(sim.state(), dxdt, 0.0);
+    const long before = allocations.load();
+    for (int k = 0; k < 20; ++k) {
+      sys.evaluate(sim.state(), dxdt, 0.0);
+      (void)sys.displacement_rate(sim.state(), dxdt);
+      (void)sys.refresh_neighbours(sim.state());
+    }
+    EXPECT_EQ(allocations.load() - before, 0) << threads << " threads";
+    // The counter counts: a vector that grows does allocate.
+    const long probe = allocations.load();
+    std::vector<double>* v = new std::vector<double>(10);
+    delete v;
+    EXPECT_GE(allocations.load() - probe, 1);
+  }
+}
+
+}  // namespace
+}  // namespace shearjam
