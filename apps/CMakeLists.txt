@@ -24,5 +24,5 @@ target_compile_definitions(shearjam_app PRIVATE
 target_link_libraries(shearjam_app PRIVATE shearjam::shearjam shearjam_warnings
                       Boost::program_options nlohmann_json::nlohmann_json Threads::Threads)
 install(TARGETS shearjam_app RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_run.py
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/shearjam OPTIONAL)
+install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_run.py ${PROJECT_SOURCE_DIR}/scripts/plot_phase_diagram.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/shearjam)

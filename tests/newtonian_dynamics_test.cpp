@@ -68,9 +68,23 @@ TEST(OverdampedLimit, DensityZeroGivesTheOverdampedVelocitiesOnAWalledPacking) {
   nw.implicit_velocities(x, od.time(), 1e-3, out);
   double scale = 0.0;
   for (double v : ref) scale = std::max(scale, std::abs(v));
-  for (std::size_t k = 0; k < ref.size(); ++k) EXPECT_NEAR(out[k], ref[k], 1e-13 * scale) << k;
+  // The implicit velocities come from conjugate gradients stopped at a relative residual of
+  // 1e-12 (newtonian_system.hpp); the velocity error is then at most 1e-12 times the condition
+  // number of the resistance matrix, here the spread of the drag constants.
+  double zeta_min = infinity, zeta_max = 0.0;
+  for (const auto& c : od.system().particles().hydro)
+    for (double z : {c.zeta_a, c.zeta_b, c.zeta_Mr}) {
+      zeta_min = std::min(zeta_min, z);
+      zeta_max = std::max(zeta_max, z);
+    }
+  const double bound = 1e-12 * (zeta_max / zeta_min) * scale;
+  for (std::size_t k = 0; k < ref.size(); ++k) EXPECT_NEAR(out[k], ref[k], bound) << k;
   const double g = od.system().last_evaluation().shear_rate;
-  EXPECT_NEAR(nw.last_evaluation().shear_rate, g, 1e-13 * std::abs(g));  // summation order only
+  // gammadot = (sigma L + F_x) / (eta L): the two systems sum F_x in different orders, so they
+  // agree to the rounding of sigma L + F_x, not of their (smaller) difference.
+  const double L = od.system().boundary().length();
+  const double fx = od.system().last_evaluation().force_top.x();
+  EXPECT_NEAR(nw.last_evaluation().shear_rate, g, 1e-13 * (0.3 * L + std::abs(fx)) / L);
 }
 
 TEST(FreeParticle, RelaxesToTheFlowAtItsDragTime) {

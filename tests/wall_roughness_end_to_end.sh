@@ -39,9 +39,8 @@ grep -q '^wall_shape = disc$' "$work/ellipse_in_disc_walls/scene.ini" || fail "w
 # hydrodynamics = lubrication is a one-key change of the same scenes
 run_case lub_disc_in_ellipse_walls --set shape=disc --set aspect_ratio=1 --set wall_shape=ellipse \
   --set wall_aspect_ratio=2 --set hydrodynamics=lubrication
-# (Lubricated flowing ellipses in disc walls do not yet reach a target phi within 1e-3 at this
-# size: the preparation's steering waits only the drag response time of the wall, not its slower
-# lubricated one. Left open, see docs/lubrication.md.)
+run_case lub_ellipse_in_disc_walls --set shape=ellipse --set aspect_ratio=2 --set wall_shape=disc \
+  --set phi=0.77 --set hydrodynamics=lubrication
 grep -q 'lubrication' "$work/lub_disc_in_ellipse_walls/meta.json" \
   || fail "meta.json does not name the lubricated variant"
 grep -q '^stokes_number = 0.0025' "$work/lub_disc_in_ellipse_walls/scene.ini" \

@@ -2,6 +2,7 @@
 // seed, run (or resume) the protocol, write time series, snapshots and checkpoints.
 #pragma once
 
+#include <time.h>
 #include <chrono>
 #include <cmath>
 #include <ctime>
@@ -64,6 +65,14 @@ inline std::uint64_t realization_seed(long seed, int r) {
   return out[0];
 }
 
+/// CPU time of the calling thread (realizations run on their own threads; std::clock would count
+/// the whole process).
+inline double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 /// A column of the time series must never hold NaN or Inf: stop where it first appears.
 inline void check_row(const Observables& o, long realization) {
   const auto names = Observables::columns();
@@ -102,7 +111,7 @@ class RealizationRunner {
   RealizationResult run() {
     RealizationResult result;
     result.seed = static_cast<long>(realization_seed(ctx_.scene.seed, index_) & 0x7fffffffffffffff);
-    const auto cpu0 = std::clock();
+    const double cpu0 = thread_cpu_seconds();
     try {
       fs::create_directories(dir_);
       if (fs::exists(dir_ / "summary.json")) {  // finished earlier: never redo
@@ -177,7 +186,7 @@ class RealizationRunner {
       result.error = e.what();
       std::ofstream(dir_ / "error.txt") << e.what() << "\n";
     }
-    result.cpu_seconds = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
+    result.cpu_seconds = thread_cpu_seconds() - cpu0;
     return result;
   }
 
@@ -217,7 +226,10 @@ class RealizationRunner {
       System sys(std::move(particles), placed.walls, Law({k}), hydro, prm,
                  Driving{Control::pressure, s.shear_rate, s.pressure, 0.0});
       IntegratorSettings is;
-      is.dt = s.dt > 0.0 ? s.dt : 0.1 * dt_auto;
+      // Automatic step: 0.2 t_c, the setting the accuracy study found within the statistical
+      // error of every observable with a factor 4 of margin to the first failing step
+      // (docs/accuracy.md).
+      is.dt = s.dt > 0.0 ? s.dt : 0.2 * dt_auto;
       is.abs_tol = s.tolerance * mean_b;
       is.rel_tol = 0.0;
       is.max_displacement = s.max_displacement * mean_b;

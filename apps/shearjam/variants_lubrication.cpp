@@ -11,8 +11,8 @@ namespace {
 template <class Shape, class WallShape>
 void add_lubricated(std::vector<Variant>& out) {
   out.push_back(make_variant<Shape, WallShape, Hookean, SemiImplicitEuler, Lubrication>());
-  out.push_back(
-      make_variant<Shape, WallShape, Hookean, SemiImplicitEuler, Lubrication>("capped_euler"));
+  for (const char* alias : {"euler", "capped_euler"})
+    out.push_back(make_variant<Shape, WallShape, Hookean, SemiImplicitEuler, Lubrication>(alias));
 }
 }  // namespace
 

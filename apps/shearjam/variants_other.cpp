@@ -4,8 +4,8 @@
 
 namespace shearjam::app {
 void register_other_variants(std::vector<Variant>& out) {
-  add_variants<Spherocylinder, Spherocylinder, CappedEuler, Dopri5>(out);
-  add_variants<Disc, Ellipse, CappedEuler, Dopri5>(out);
-  add_variants<Ellipse, Disc, CappedEuler, Dopri5>(out);
+  add_variants<Spherocylinder, Spherocylinder, Euler, CappedEuler, Dopri5>(out);
+  add_variants<Disc, Ellipse, Euler, CappedEuler, Dopri5>(out);
+  add_variants<Ellipse, Disc, Euler, CappedEuler, Dopri5>(out);
 }
 }  // namespace shearjam::app

@@ -67,6 +67,24 @@ class OverdampedSystem {
     } else if (driving_.control != Control::rate) {
       throw std::invalid_argument("an unbounded boundary supports rate control only");
     }
+    for (std::int32_t i = 0; i < n_; ++i) {
+      const auto& c = particles_.hydro[i];
+      if constexpr (requires { c.zeta_a + c.zeta_b + c.zeta_Mr; }) {
+        const double R = particles_.shape[i].bounding_radius();
+        drag_min_ = std::min({drag_min_, c.zeta_a, c.zeta_b, c.zeta_Mr / (R * R)});
+      }
+    }
+  }
+
+  /// The contact relaxation time t_c = min over particles of (zeta_a, zeta_b, zeta_Mr / R^2)
+  /// divided by the contact stiffness (at the largest overlap of the last evaluation): explicit
+  /// Euler is stable for steps below 2 t_c / z with z contacts on a particle. +infinity when the
+  /// last evaluation found no contact (nothing to destabilise; the displacement cap of a stepper
+  /// keeps the first contact shallow) or the hydrodynamics policy has no such drag constants.
+  double contact_time() const {
+    if (record_.contacts_flowing + record_.contacts_wall == 0) return infinity;
+    const double k = forces_.contact_law().stiffness(std::max(record_.overlap_max, 1e-12));
+    return k > 0.0 ? drag_min_ / k : infinity;
   }
 
   // ---- odeint system interface ---------------------------------------------------------------
@@ -77,11 +95,18 @@ class OverdampedSystem {
 
   /// Rebuild the neighbour list if any body moved more than skin / 2 since the last build.
   /// Called by the integration driver between steps only. Returns true when it rebuilt.
-  bool refresh_neighbours(const state_type& x) { return forces_.refresh_neighbours(x); }
-  void force_rebuild(const state_type& x) { forces_.force_rebuild(x); }
+  bool refresh_neighbours(const state_type& x) {
+    check_state(x, record_.time);
+    return forces_.refresh_neighbours(x);
+  }
+  void force_rebuild(const state_type& x) {
+    check_state(x, record_.time);
+    forces_.force_rebuild(x);
+  }
 
   /// dx/dt at state x and time t.
   void evaluate(const state_type& x, state_type& dxdt, double t) {
+    check_state(x, t);  // a NaN must not reach the geometry: report it here, where it appears
     dxdt.resize(x.size());
     EvaluationRecord rec;
     rec.time = t;
@@ -186,6 +211,24 @@ class OverdampedSystem {
     }
   }
 
+  /// Throws NumericalError naming the first non-finite entry of the state (one summing pass when
+  /// all is well).
+  void check_state(const state_type& x, double t) const {
+    double sum = 0.0;
+    for (double v : x) sum += v * 0.0;  // NaN or +-Inf anywhere makes this NaN
+    if (sum == 0.0) return;
+    static constexpr const char* names[3] = {"x", "y", "theta"};
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      if (std::isfinite(x[k])) continue;
+      const std::size_t particle = k / 3;
+      if (particle < static_cast<std::size_t>(n_))
+        throw NumericalError(static_cast<long>(particle), t, names[k % 3],
+                             "the state is not finite (it was written so by the last step)");
+      throw NumericalError(-1, t, k == 3 * static_cast<std::size_t>(n_) ? "x_top" : "H",
+                           "the state is not finite (it was written so by the last step)");
+    }
+  }
+
   void check_finite(const state_type& dxdt, double t) const {
     static constexpr const char* names[3] = {"x velocity", "y velocity", "angular velocity"};
     for (std::size_t k = 0; k < dxdt.size(); ++k) {
@@ -210,6 +253,7 @@ class OverdampedSystem {
   params prm_;
   Driving driving_;
   std::int32_t n_ = 0;
+  double drag_min_ = infinity;  // min over particles of zeta_a, zeta_b, zeta_Mr / R^2
   EvaluationRecord record_;
 };
 

@@ -1,7 +1,12 @@
 // Displacement-capped adaptive Euler, the usual DEM rule: every step is an explicit Euler step
 // whose size is chosen so that no body moves more than max_displacement relative to the imposed
-// flow:  dt = min(dt_max, max_displacement / rate),  rate = the system's displacement_rate(x, f),
-// the largest |u_i - u_f(y_i)| + |omega_i| R_i. One force evaluation per step.
+// flow, and never above the explicit stability limit of the contacts:
+//   dt = min(dt_max, max_displacement / rate, stability_fraction t_c),
+// rate = the system's displacement_rate(x, f), the largest |u_i - u_f(y_i)| + |omega_i| R_i, and
+// t_c = the system's contact_time() (drag over contact stiffness). Without the t_c bound the step
+// grows as a packing slows down until Euler oscillates with an amplitude set by the cap, breaking
+// contacts (docs/accuracy.md; tests/stability_test.cpp keeps that case). One force evaluation
+// per step.
 //
 // Written to Boost.Odeint's ControlledStepper concept (try_step shortens the step it is offered
 // and always succeeds), so odeint's integrate_adaptive can drive it like any controlled stepper.
@@ -24,8 +29,10 @@ class capped_euler_stepper {
   using order_type = unsigned short;
   using stepper_category = boost::numeric::odeint::controlled_stepper_tag;
 
-  capped_euler_stepper(double max_displacement, double dt_max)
-      : max_displacement_(max_displacement), dt_max_(dt_max) {
+  capped_euler_stepper(double max_displacement, double dt_max, double stability_fraction = 0.2)
+      : max_displacement_(max_displacement),
+        dt_max_(dt_max),
+        stability_fraction_(stability_fraction) {
     if (!(max_displacement_ > 0.0)) throw std::invalid_argument("max_displacement must be > 0");
   }
 
@@ -39,7 +46,8 @@ class capped_euler_stepper {
     dxdt_.resize(x.size());
     sys(x, dxdt_, t);
     const double rate = sys.displacement_rate(x, dxdt_);
-    const double cap = rate > 0.0 ? std::min(dt_max_, max_displacement_ / rate) : dt_max_;
+    const double stable = std::min(dt_max_, stability_fraction_ * sys.contact_time());
+    const double cap = rate > 0.0 ? std::min(stable, max_displacement_ / rate) : stable;
     const double h = std::min(dt, cap);
     for (std::size_t k = 0; k < x.size(); ++k) x[k] += h * dxdt_[k];
     t += h;
@@ -51,6 +59,7 @@ class capped_euler_stepper {
  private:
   double max_displacement_;
   double dt_max_;
+  double stability_fraction_;
   deriv_type dxdt_;
 };
 
@@ -58,7 +67,9 @@ namespace detail {
 class CappedEulerStepping {
  public:
   explicit CappedEulerStepping(const IntegratorSettings& s)
-      : stepper_(s.max_displacement, s.dt_max), dt_(std::min(s.dt, s.dt_max)), settings_(s) {}
+      : stepper_(s.max_displacement, s.dt_max, s.stability_fraction),
+        dt_(std::min(s.dt, s.dt_max)),
+        settings_(s) {}
   template <class System>
   requires DisplacementRated<System>
   void step(System& sys, state_type& x, double& t, double t_limit) {

@@ -19,7 +19,8 @@ struct IntegratorSettings {
   double rel_tol = 1e-6;           // controlled steppers (relative error per step)
   double max_displacement = 0.01;  // capped Euler: largest non-affine displacement per step
   double dt_max = std::numeric_limits<double>::infinity();  // cap on any step
-  double dt_min = 1e-14;  // a smaller accepted step means the stepper stalled
+  double stability_fraction = 0.2;  // capped Euler: steps below this fraction of contact_time()
+  double dt_min = 1e-14;            // a smaller accepted step means the stepper stalled
 };
 
 /// The stepper could not make progress (step size underflow or endless rejections).
@@ -32,6 +33,8 @@ class StepperStalled : public std::runtime_error {
 template <class Sys>
 concept DisplacementRated = requires(const Sys& s, const state_type& x, const state_type& dxdt) {
   { s.displacement_rate(x, dxdt) } -> std::convertible_to<double>;
+  // the contact relaxation time t_c that bounds a stable explicit step (about 2 t_c / z)
+  { s.contact_time() } -> std::convertible_to<double>;
 };
 
 template <class I>

@@ -18,9 +18,12 @@ enum class Control { rate, pressure, stress };
 
 inline std::string_view to_string(Control c) {
   switch (c) {
-    case Control::rate: return "rate";
-    case Control::pressure: return "pressure";
-    case Control::stress: return "stress";
+    case Control::rate:
+      return "rate";
+    case Control::pressure:
+      return "pressure";
+    case Control::stress:
+      return "stress";
   }
   return "?";
 }

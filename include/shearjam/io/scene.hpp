@@ -51,11 +51,11 @@ struct Scene {
   double shear_rate = 1e-3;        // rate control; also the first preparation rate
   double pressure = 1.0;           // P_ext of the preparation, the stress unit
   // integration
-  std::string integrator = "capped_euler";
-  double tolerance = 1e-6;         // controlled steppers (abs and rel)
-  double dt = 0.0;                 // fixed steppers; 0: from the contact time
-  double max_displacement = 0.02;  // capped Euler, in units of <b>
-  double skin = 0.3;               // Verlet skin in units of <a>
+  std::string integrator = "euler";  // docs/accuracy.md
+  double tolerance = 1e-6;           // controlled steppers (abs and rel)
+  double dt = 0.0;                   // fixed steppers; 0: 0.2 t_c (docs/accuracy.md)
+  double max_displacement = 0.02;    // capped Euler, in units of <b>
+  double skin = 0.3;                 // Verlet skin in units of <a>
   // protocol
   double preparation_strain = 3.0;  // shear at imposed pressure before phi is steered
   double preparation_max_strain = 60.0;

@@ -3,8 +3,9 @@
 //   1. (done by the caller) random placement without overlaps
 //   2. preparation: pressure control (imposed P_ext, imposed shear rate); after
 //      preparation_strain the shear rate is steered, gammadot <- gammadot exp(clamp((phi -
-//      phi_target) / 0.02, -0.25, 0.25)) per chunk (0.1 strain, at least the wall's response
-//      time), until |phi - phi_target| < 1e-3; then H is locked. The shear stress on the top wall
+//      phi_target) / 0.02, -0.25, 0.25)) once per interval (0.1 strain, at least the wall's
+//      response time), phi sampled every 0.01 strain near the target, until |phi - phi_target|
+//      < 1e-3; then H is locked. The shear stress on the top wall
 //      over the last strain of preparation is sigma_auto = eta_f gammadot - F_contact,x(top) / L.
 //   3. constant sigma for strain_before_reversal; reversal sigma -> -sigma; shear until
 //      strain_after_reversal or arrest; optionally a second reversal (-sigma -> sigma).
@@ -91,8 +92,9 @@ struct ProtocolProgress {
   long samples = 0;
   double average_start_time = 0.0, average_start_strain = 0.0;
   double average_end_time = 0.0, average_end_strain = 0.0;
-  double sigma_sum = 0.0;  // preparation: shear-stress sum over the last strain
-  long sigma_samples = 0;
+  double sigma_sum = 0.0;     // preparation: strain-weighted shear-stress sum over the last strain
+  double sigma_weight = 0.0;  // and its weight (strain)
+  double steer_clock = 0.0;   // preparation: time since the last change of the shear rate
   // verdicts
   int arrested_forward = 0, arrested_reversed = 0, arrested_second = 0;
   double arrest_strain_reversed = 0.0, arrest_strain_second = 0.0;
@@ -177,32 +179,44 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
   // ---- 2. preparation ---------------------------------------------------------------------------
   if (pr.phase == Phase::preparation) {
     if (pr.shear_rate <= 0.0) pr.shear_rate = ps.shear_rate;
-    // A steering step lasts 0.1 strain, and at least the time the top wall needs to move by one
-    // particle length under the full pressure (zeta_H <a> / (P L)), so that phi has responded to
-    // the last change of rate before the next one.
+    // The rate is changed at most once per steering interval: 0.1 strain, and at least the time
+    // the top wall needs to move by one particle length under the full pressure
+    // (zeta_H <a> / (P L)), so that phi has responded to the last change before the next one.
+    // phi is sampled every interval, and every 0.01 strain once it is within 0.01 of the target,
+    // so that its fluctuations through the tolerance band are caught.
     const double wall_time = sim.system().parameters().wall_drag / (ps.pressure * L);
+    double phi = 0.0;
+    bool near = false;
     while (true) {
       sim.set_driving({Control::pressure, pr.shear_rate, ps.pressure, 0.0});
-      const double duration = std::max(0.1 / pr.shear_rate, wall_time);
+      const double interval = std::max(0.1 / pr.shear_rate, wall_time);
+      const double duration = near ? std::min(0.01 / pr.shear_rate, interval) : interval;
       sim.advance_to(sim.time() + duration);
       pr.prep_strain += duration * pr.shear_rate;
+      pr.steer_clock += duration;
       const Observables o = observe();
-      const double phi = o.phi;
+      phi = o.phi;
+      near = std::abs(phi - ps.phi_target) < 0.01;
       if (sink.preparation_row) sink.preparation_row(o);
       if (sink.progress) sink.progress(pr, o);
-      // shear stress on the top wall under rate control: eta gammadot - F_x / L
+      // Shear stress on the top wall under rate control, eta gammadot - F_x / L, averaged with
+      // strain weights over about the last strain.
       const double sigma_wall =
           ps.eta_f * pr.shear_rate - sim.system().last_evaluation().force_top.x() / L;
-      pr.sigma_sum += sigma_wall;
-      pr.sigma_samples += 1;
-      if (pr.sigma_samples > 10) {  // rolling mean over the last strain (10 chunks)
-        pr.sigma_sum *= 10.0 / pr.sigma_samples;
-        pr.sigma_samples = 10;
+      const double weight = duration * pr.shear_rate;
+      pr.sigma_sum += sigma_wall * weight;
+      pr.sigma_weight += weight;
+      if (pr.sigma_weight > 1.0) {
+        pr.sigma_sum /= pr.sigma_weight;
+        pr.sigma_weight = 1.0;
       }
       if (pr.prep_strain >= ps.preparation_strain) {
         if (std::abs(phi - ps.phi_target) < ps.phi_tolerance) break;
-        const double step = std::clamp((phi - ps.phi_target) / 0.02, -0.25, 0.25);
-        pr.shear_rate *= std::exp(step);
+        if (pr.steer_clock >= interval * (1.0 - 1e-9)) {
+          const double step = std::clamp((phi - ps.phi_target) / 0.02, -0.25, 0.25);
+          pr.shear_rate *= std::exp(step);
+          pr.steer_clock = 0.0;
+        }
       }
       if (pr.prep_strain >= ps.preparation_max_strain || pr.shear_rate < 1e-6 * ps.shear_rate ||
           pr.shear_rate > 1e4 * ps.shear_rate) {
@@ -217,7 +231,7 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
       check_stop();
     }
     // Lock H: constant volume from here on.
-    pr.sigma = ps.sigma > 0.0 ? ps.sigma : pr.sigma_sum / pr.sigma_samples;
+    pr.sigma = ps.sigma > 0.0 ? ps.sigma : pr.sigma_sum / pr.sigma_weight;
     pr.reference_rate = pr.shear_rate;
     pr.x_top_origin = x_top();
     pr.phase = Phase::forward;
