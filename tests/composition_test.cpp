@@ -5,6 +5,9 @@
 // measures what the specialisation saves.
 #include <gtest/gtest.h>
 
+#include <shearjam/newtonian_system.hpp>
+#include <policies/hydro/lubrication.hpp>
+
 #include "support/disc_scene_as_ellipses.hpp"
 
 namespace shearjam {
@@ -47,6 +50,48 @@ TEST(Composition, DiscVariantRecordsNoContactTorque) {
   const auto& torque = discs.system().contact_forces().torque();
   ASSERT_GT(discs.system().last_evaluation().contacts_flowing, 5);
   for (double t : torque) EXPECT_EQ(t, 0.0);
+}
+
+// The drag-only variant (OverdampedSystem<..., StokesDrag, ...>) contains no lubrication code and
+// computes no gaps; the general variant (NewtonianSystem<..., Lubrication, ...>) at density 0 is
+// the overdamped limit with lubrication solved implicitly. With a lubrication range of 1e-12 no
+// pair is ever lubricated, and the two must give the same velocities (to the conjugate-gradient
+// tolerance 1e-12 times the spread of the drag constants).
+TEST(Composition, DragOnlyVariantMatchesTheLubricatedVariantWithLubricationOutOfRange) {
+  auto sim = testing::walled_scene<Ellipse, Ellipse, Euler>(
+      50, 2.0, 0.4, 9, {Control::pressure, 0.05, 1.0, 0.0}, {.dt = 5e-4});
+  sim.advance_to(20.0);
+  sim.set_driving({Control::stress, 0.0, 0.0, 0.2});
+  const EvaluationRecord rec = sim.evaluate_now();
+  ASSERT_GT(rec.contacts_flowing, 10);
+  state_type drag_only;
+  auto od = sim.system();
+  od.force_rebuild(sim.state());
+  od.evaluate(sim.state(), drag_only, sim.time());
+
+  using General = NewtonianSystem<Ellipse, Hookean, Lubrication, RoughWalls<Ellipse>>;
+  General::params prm;
+  prm.density = 0.0;
+  Particles<Ellipse, Lubrication> particles;  // the same particles and drag constants
+  particles.shape = sim.system().particles().shape;
+  particles.hydro = sim.system().particles().hydro;
+  General general(particles, sim.system().boundary(),
+                  sim.system().contact_law(), Lubrication({1.0, 1e-12, 1e-12}), prm,
+                  sim.system().driving());
+  const state_type x = general.initial_state(sim.state());
+  general.force_rebuild(x);
+  state_type v;
+  general.implicit_velocities(x, sim.time(), 1e-3, v);
+  EXPECT_TRUE(general.lubrication_links().empty());
+  double zeta_min = infinity, zeta_max = 0.0, scale = 0.0;
+  for (const auto& c : sim.system().particles().hydro)
+    for (double z : {c.zeta_a, c.zeta_b, c.zeta_Mr}) {
+      zeta_min = std::min(zeta_min, z);
+      zeta_max = std::max(zeta_max, z);
+    }
+  for (double d : drag_only) scale = std::max(scale, std::abs(d));
+  const double bound = 1e-12 * (zeta_max / zeta_min) * scale;
+  for (std::size_t k = 0; k < drag_only.size(); ++k) EXPECT_NEAR(v[k], drag_only[k], bound) << k;
 }
 
 }  // namespace

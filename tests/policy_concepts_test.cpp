@@ -15,6 +15,7 @@
 #include <policies/shape/ellipse.hpp>
 #include <policies/shape/spherocylinder.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/shearjam.hpp>
 
 namespace shearjam {
 namespace {
@@ -71,6 +72,18 @@ TEST(PolicyConcepts, BoundariesHydrodynamicsAndIntegrators) {
                 IntegratorPolicy<CashKarp54> && IntegratorPolicy<Dopri5> &&
                 IntegratorPolicy<Dopri5Dense> && IntegratorPolicy<CappedEuler>);
   static_assert(!IntegratorPolicy<NotAShape>);
+  SUCCEED();
+}
+
+TEST(PolicyConcepts, NamedVariantsComposeTheirPolicies) {
+  static_assert(std::is_same_v<PaperEllipses::shape_type, Ellipse>);
+  static_assert(std::is_same_v<PaperEllipses::wall_shape_type, Ellipse>);
+  static_assert(std::is_same_v<DiscsInEllipseWalls::wall_shape_type, Ellipse>);
+  static_assert(std::is_same_v<EllipsesInDiscWalls::shape_type, Ellipse>);
+  static_assert(!PaperDiscs::system_type::contact_torques);
+  static_assert(std::is_same_v<LubricatedEllipses::hydrodynamics_type, Lubrication>);
+  static_assert(!std::is_same_v<LubricatedEllipses::system_type, PaperEllipses::system_type>);
+  static_assert(!FreeEllipses::system_type::has_walls);
   SUCCEED();
 }
 
