@@ -369,8 +369,8 @@ int main(int argc, char** argv) {
       if (study == "integrators") {
         cases = integrator_cases();
       } else {
-        // The app's default integrator at every stiffness.
-        cases = {{"capped_euler", "cap/<b>", 0.02}};
+        // The app's default integrator at every stiffness: Euler at 0.2 t_c.
+        cases = {{"euler", "dt/t_c", 0.2}};
       }
       if (study == "integrators") cases.insert(cases.begin(), reference);
       Trajectory ref_tr;

@@ -5,8 +5,8 @@
 // measures what the specialisation saves.
 #include <gtest/gtest.h>
 
-#include <shearjam/newtonian_system.hpp>
 #include <policies/hydro/lubrication.hpp>
+#include <shearjam/newtonian_system.hpp>
 
 #include "support/disc_scene_as_ellipses.hpp"
 
@@ -75,9 +75,8 @@ TEST(Composition, DragOnlyVariantMatchesTheLubricatedVariantWithLubricationOutOf
   Particles<Ellipse, Lubrication> particles;  // the same particles and drag constants
   particles.shape = sim.system().particles().shape;
   particles.hydro = sim.system().particles().hydro;
-  General general(particles, sim.system().boundary(),
-                  sim.system().contact_law(), Lubrication({1.0, 1e-12, 1e-12}), prm,
-                  sim.system().driving());
+  General general(particles, sim.system().boundary(), sim.system().contact_law(),
+                  Lubrication({1.0, 1e-12, 1e-12}), prm, sim.system().driving());
   const state_type x = general.initial_state(sim.state());
   general.force_rebuild(x);
   state_type v;

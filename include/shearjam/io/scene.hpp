@@ -138,31 +138,24 @@ inline std::string parse_choice(const std::string& key, const std::string& v,
   throw SceneError("key '" + key + "' = '" + v + "' is not allowed (allowed: " + list + ")");
 }
 
-#define SJ_DOUBLE(field, lo, hi, lo_open, range, help)                                    \
-  KeySpec {                                                                               \
-#field, help,                                                                           \
-        [](Scene& s, const std::string& v) {                                                \
-          s.field = parse_double(#field, v, lo, hi, lo_open, range);                        \
-        },                                                                                  \
-        [](const Scene& s) { return format_double(s.field); } \
-  }
-#define SJ_INT(field, lo, hi, range, help)                                                \
-  KeySpec {                                                                               \
-#field, help,                                                                           \
-        [](Scene& s, const std::string& v) {                                                \
-          s.field = static_cast<decltype(s.field)>(parse_integer(#field, v, lo, hi, range)); \
-        },                                                                                  \
-        [](const Scene& s) { return std::to_string(s.field); } \
-  }
-#define SJ_CHOICE(field, help, ...)                                                               \
-  KeySpec {                                                                                       \
-#field, help,                                                                                 \
-        [](Scene & s,                                                                             \
-           const std::string&                                                                     \
-               v) { s.field = parse_choice(#field, v, __VA_ARGS__); },                            \
-                                                                    [](const Scene&               \
-                                                                           s) { return s.field; } \
-  }
+// clang-format off
+#define SJ_DOUBLE(field, lo, hi, lo_open, range, help)                                        \
+  KeySpec{#field, help,                                                                       \
+          [](Scene& s, const std::string& v) {                                                \
+            s.field = parse_double(#field, v, lo, hi, lo_open, range);                        \
+          },                                                                                  \
+          [](const Scene& s) { return format_double(s.field); }}
+#define SJ_INT(field, lo, hi, range, help)                                                    \
+  KeySpec{#field, help,                                                                       \
+          [](Scene& s, const std::string& v) {                                                \
+            s.field = static_cast<decltype(s.field)>(parse_integer(#field, v, lo, hi, range)); \
+          },                                                                                  \
+          [](const Scene& s) { return std::to_string(s.field); }}
+#define SJ_CHOICE(field, help, ...)                                                           \
+  KeySpec{#field, help,                                                                       \
+          [](Scene& s, const std::string& v) { s.field = parse_choice(#field, v, __VA_ARGS__); }, \
+          [](const Scene& s) { return s.field; }}
+// clang-format on
 
 inline const std::vector<KeySpec>& key_specs() {
   static const std::vector<KeySpec> specs = {
