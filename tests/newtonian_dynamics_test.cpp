@@ -6,6 +6,8 @@
 // the drag-only overdamped run.
 #include <gtest/gtest.h>
 
+#include <limits>
+
 #include <cmath>
 #include <policies/hydro/lubrication.hpp>
 #include <policies/integrator/semi_implicit_euler.hpp>
@@ -224,6 +226,38 @@ TEST(SmallStokesNumber, AWalledPackingFollowsTheDragOnlyOverdampedRun) {
   EXPECT_GT(d2, 0.0);
   EXPECT_LT(d3, 0.3 * d2);  // O(St): ten times smaller St, several times closer
   EXPECT_LT(d3, 0.02 * s_od);
+}
+
+TEST(NumericalError, ANaNVelocityInTheStateIsReportedWithItsParticleBeforeTheGeometry) {
+  auto od = testing::walled_scene<Ellipse, Ellipse, Euler>(
+      20, 2.0, 0.4, 5, Driving{Control::pressure, 0.05, 1.0, 0.0}, IntegratorSettings{.dt = 1e-3});
+  using Walls = RoughWalls<Ellipse>;
+  NewtonianSystem<Ellipse, Hookean, StokesDrag, Walls>::params prm;
+  prm.density = 1.0;
+  NewtonianSystem<Ellipse, Hookean, StokesDrag, Walls> nw(
+      od.system().particles(), od.system().boundary(), Hookean({1e3}), StokesDrag({1.0}), prm,
+      od.system().driving());
+  state_type x = nw.initial_state(od.state());
+  nw.force_rebuild(x);
+  x[nw.position_size() + 3 * 4] = std::numeric_limits<double>::quiet_NaN();  // u of particle 4
+  state_type dxdt;
+  try {
+    nw.evaluate(x, dxdt, 2.5);
+    ADD_FAILURE() << "no NumericalError";
+  } catch (const NumericalError& e) {
+    EXPECT_EQ(e.particle(), 4);
+    EXPECT_EQ(e.time(), 2.5);
+    EXPECT_EQ(e.quantity(), "u");
+  }
+  x = nw.initial_state(od.state());
+  x[3 * 6 + 1] = std::numeric_limits<double>::infinity();  // y of particle 6
+  try {
+    nw.force_rebuild(x);  // before any cell index is computed from it
+    ADD_FAILURE() << "no NumericalError";
+  } catch (const NumericalError& e) {
+    EXPECT_EQ(e.particle(), 6);
+    EXPECT_EQ(e.quantity(), "y");
+  }
 }
 
 }  // namespace

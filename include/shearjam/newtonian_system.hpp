@@ -173,8 +173,14 @@ class NewtonianSystem {
     evaluate(x, dxdt, t);
   }
 
-  bool refresh_neighbours(const state_type& x) { return forces_.refresh_neighbours(x); }
-  void force_rebuild(const state_type& x) { forces_.force_rebuild(x); }
+  bool refresh_neighbours(const state_type& x) {
+    check_state(x, record_.time);
+    return forces_.refresh_neighbours(x);
+  }
+  void force_rebuild(const state_type& x) {
+    check_state(x, record_.time);
+    forces_.force_rebuild(x);
+  }
 
   /// dx/dt at state x: position rates are the state's velocities, accelerations from the forces
   /// (zero in the overdamped limit, where there are none to take).
@@ -384,7 +390,12 @@ class NewtonianSystem {
   Vec2 external(std::int32_t i) const { return external_.empty() ? Vec2{0.0, 0.0} : external_[i]; }
 
   /// Contacts, and the lubricated pairs when Hydro has lubrication.
+  void check_state(const state_type& x, double t) const {
+    check_state_finite(x, static_cast<std::size_t>(n_), position_size(), t);
+  }
+
   void begin_evaluation(const state_type& x, double t, EvaluationRecord& rec) {
+    check_state(x, t);  // a NaN must not reach the geometry: report it where it appears
     rec.time = t;
     rec.evaluations = record_.evaluations + 1;
     forces_.compute(particles_.shape, x, rec);

@@ -211,22 +211,8 @@ class OverdampedSystem {
     }
   }
 
-  /// Throws NumericalError naming the first non-finite entry of the state (one summing pass when
-  /// all is well).
   void check_state(const state_type& x, double t) const {
-    double sum = 0.0;
-    for (double v : x) sum += v * 0.0;  // NaN or +-Inf anywhere makes this NaN
-    if (sum == 0.0) return;
-    static constexpr const char* names[3] = {"x", "y", "theta"};
-    for (std::size_t k = 0; k < x.size(); ++k) {
-      if (std::isfinite(x[k])) continue;
-      const std::size_t particle = k / 3;
-      if (particle < static_cast<std::size_t>(n_))
-        throw NumericalError(static_cast<long>(particle), t, names[k % 3],
-                             "the state is not finite (it was written so by the last step)");
-      throw NumericalError(-1, t, k == 3 * static_cast<std::size_t>(n_) ? "x_top" : "H",
-                           "the state is not finite (it was written so by the last step)");
-    }
+    check_state_finite(x, static_cast<std::size_t>(n_), x.size(), t);
   }
 
   void check_finite(const state_type& dxdt, double t) const {

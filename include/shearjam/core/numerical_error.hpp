@@ -1,6 +1,8 @@
 // A non-finite number found in the state or its derivative: where, when and what.
 #pragma once
 
+#include <cmath>
+#include <cstddef>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -35,5 +37,29 @@ class NumericalError : public std::runtime_error {
   double time_;
   std::string quantity_;
 };
+
+/// Throws NumericalError naming the first non-finite entry of a state laid out as
+/// [x, y, theta per particle, (x_top, H)] followed, for Newtonian states, by the same block of
+/// velocities (u, v, omega per particle). One summing pass when all is well, so hosts can call it
+/// before every evaluation: a NaN must not reach the contact geometry.
+template <class State>
+void check_state_finite(const State& x, std::size_t particles, std::size_t position_size,
+                        double t) {
+  double sum = 0.0;
+  for (double v : x) sum += v * 0.0;  // NaN or +-Inf anywhere makes this NaN
+  if (sum == 0.0) return;
+  static constexpr const char* positions[3] = {"x", "y", "theta"};
+  static constexpr const char* velocities[3] = {"u", "v", "omega"};
+  const char* cause = "the state is not finite (it was written so by the last step)";
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    if (std::isfinite(x[k])) continue;
+    const bool velocity = k >= position_size;
+    const std::size_t dof = velocity ? k - position_size : k;
+    if (dof < 3 * particles)
+      throw NumericalError(static_cast<long>(dof / 3), t,
+                           (velocity ? velocities : positions)[dof % 3], cause);
+    throw NumericalError(-1, t, dof == 3 * particles ? "x_top" : "H", cause);
+  }
+}
 
 }  // namespace shearjam
