@@ -43,6 +43,7 @@ inline ProtocolSettings protocol_settings(const Scene& s) {
   p.sigma = s.stress_sigma_auto() ? 0.0 : std::stod(s.sigma);
   p.preparation_strain = s.preparation_strain;
   p.preparation_max_strain = s.preparation_max_strain;
+  p.steer_phi = s.preparation == "steer";
   p.strain_before_reversal = s.strain_before_reversal;
   p.strain_after_reversal = s.strain_after_reversal;
   p.reversals = s.reversals;

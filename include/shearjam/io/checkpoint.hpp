@@ -18,6 +18,9 @@
 
 namespace shearjam {
 
+/// Version 3: ProtocolProgress gained loaded_strain (steady preparation).
+inline constexpr char checkpoint_format_version = 3;
+
 class CheckpointWriter {
  public:
   template <class T>
@@ -43,7 +46,7 @@ class CheckpointWriter {
     const auto tmp = path.string() + ".tmp";
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      const char magic[8] = {'S', 'J', 'C', 'K', 0, 0, 0, 2};
+      const char magic[8] = {'S', 'J', 'C', 'K', 0, 0, 0, checkpoint_format_version};
       out.write(magic, 8);
       out.write(bytes_.data(), static_cast<std::streamsize>(bytes_.size()));
       out.flush();
@@ -63,7 +66,7 @@ class CheckpointReader {
     if (!in) throw std::runtime_error("cannot read checkpoint " + path.string());
     bytes_.assign(std::istreambuf_iterator<char>(in), {});
     if (bytes_.size() < 8 || bytes_[0] != 'S' || bytes_[1] != 'J' || bytes_[2] != 'C' ||
-        bytes_[3] != 'K' || bytes_[7] != 2)
+        bytes_[3] != 'K' || bytes_[7] != checkpoint_format_version)
       throw std::runtime_error("not a shearjam checkpoint (or another version): " + path.string());
     pos_ = 8;
   }

@@ -57,6 +57,11 @@ struct Scene {
   double max_displacement = 0.02;    // capped Euler, in units of <b>
   double skin = 0.3;                 // Verlet skin in units of <a>
   // protocol
+  // steer: shear at P_ext, then steer the shear rate until phi is reached; steady: shear at
+  // P_ext and the imposed shear_rate for preparation_strain and lock H at the phi of that
+  // steady flow (the viscous number J = eta_f shear_rate / P_ext sets the density; phi then
+  // only sizes the box)
+  std::string preparation = "steer";
   double preparation_strain = 3.0;  // shear at imposed pressure before phi is steered
   double preparation_max_strain = 60.0;
   double strain_before_reversal = 10.0;
@@ -200,11 +205,13 @@ inline const std::vector<KeySpec>& key_specs() {
       SJ_DOUBLE(dt, 0.0, 1e6, false, "0 (automatic) or > 0", "time step of fixed steppers"),
       SJ_DOUBLE(max_displacement, 0.0, 0.5, true, "(0, 0.5]", "capped Euler: step cap / <b>"),
       SJ_DOUBLE(skin, 0.0, 5.0, true, "(0, 5]", "Verlet skin / <a>"),
+      SJ_CHOICE(preparation, "steer phi to its target, or lock H after steady shear at shear_rate",
+                {"steer", "steady"}),
       SJ_DOUBLE(preparation_strain, 0.0, 1e6, false, "[0, 1e6]", "pressure-controlled shear"),
       SJ_DOUBLE(preparation_max_strain, 0.0, 1e7, true, "(0, 1e7]", "give up steering phi after"),
       SJ_DOUBLE(strain_before_reversal, 0.0, 1e6, false, "[0, 1e6]", "strain before reversal"),
       SJ_DOUBLE(strain_after_reversal, 0.0, 1e6, false, "[0, 1e6]", "strain after a reversal"),
-      SJ_INT(reversals, 0, 2, "0, 1 or 2", "number of stress reversals"),
+      SJ_INT(reversals, 0, 2, "0, 1 or 2", "stress reversals (the 2nd: of arrested runs only)"),
       SJ_DOUBLE(arrest_window, 0.0, 1e3, true, "(0, 1e3]", "arrest window, in steady strain"),
       SJ_DOUBLE(arrest_threshold, 0.0, 1e3, true, "(0, 1e3]", "strain per window below arrest"),
       SJ_INT(realizations, 1, 100000, "[1, 100000]", "independent realizations"),

@@ -5,10 +5,14 @@
 //      preparation_strain the shear rate is steered, gammadot <- gammadot exp(clamp((phi -
 //      phi_target) / 0.02, -0.25, 0.25)) once per interval (0.1 strain, at least the wall's
 //      response time), phi sampled every 0.01 strain near the target, until |phi - phi_target|
-//      < 1e-3; then H is locked. The shear stress on the top wall
+//      < 1e-3; then H is locked. Without steering (steer_phi = false) H is locked after
+//      preparation_strain at the first rate, counted from when the packing first carries half
+//      the pressure to the bottom wall: phi is then that of steady flow at the viscous
+//      number J = eta_f gammadot / P_ext. The shear stress on the top wall
 //      over the last strain of preparation is sigma_auto = eta_f gammadot - F_contact,x(top) / L.
 //   3. constant sigma for strain_before_reversal; reversal sigma -> -sigma; shear until
-//      strain_after_reversal or arrest; optionally a second reversal (-sigma -> sigma).
+//      strain_after_reversal or arrest; optionally a second reversal (-sigma -> sigma) of the
+//      realizations that arrested after the first.
 //   4. arrest: the strain gained over a time window W = arrest_window / <gammadot> (the forward
 //      phase's mean rate) is below arrest_threshold.
 // Everything the protocol needs to continue after a restart is in ProtocolProgress, which a
@@ -60,6 +64,7 @@ struct ProtocolSettings {
   double sigma = 0.0;  // <= 0: automatic (the prepared state's shear stress)
   double preparation_strain = 3.0;
   double preparation_max_strain = 60.0;
+  bool steer_phi = true;  // false: lock H after preparation_strain at the first rate
   double strain_before_reversal = 10.0;
   double strain_after_reversal = 10.0;
   int reversals = 1;
@@ -92,9 +97,11 @@ struct ProtocolProgress {
   long samples = 0;
   double average_start_time = 0.0, average_start_strain = 0.0;
   double average_end_time = 0.0, average_end_strain = 0.0;
-  double sigma_sum = 0.0;     // preparation: strain-weighted shear-stress sum over the last strain
-  double sigma_weight = 0.0;  // and its weight (strain)
-  double steer_clock = 0.0;   // preparation: time since the last change of the shear rate
+  double sigma_sum = 0.0;      // preparation: strain-weighted shear-stress sum over the last strain
+  double sigma_weight = 0.0;   // and its weight (strain)
+  double steer_clock = 0.0;    // preparation: time since the last change of the shear rate
+  double loaded_strain = 0.0;  // steady preparation: strain since the packing first carried
+                               // the pressure to the bottom wall
   // verdicts
   int arrested_forward = 0, arrested_reversed = 0, arrested_second = 0;
   double arrest_strain_reversed = 0.0, arrest_strain_second = 0.0;
@@ -196,7 +203,7 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
       pr.steer_clock += duration;
       const Observables o = observe();
       phi = o.phi;
-      near = std::abs(phi - ps.phi_target) < 0.01;
+      near = ps.steer_phi && std::abs(phi - ps.phi_target) < 0.01;
       if (sink.preparation_row) sink.preparation_row(o);
       if (sink.progress) sink.progress(pr, o);
       // Shear stress on the top wall under rate control, eta gammadot - F_x / L, averaged with
@@ -210,7 +217,14 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
         pr.sigma_sum /= pr.sigma_weight;
         pr.sigma_weight = 1.0;
       }
-      if (pr.prep_strain >= ps.preparation_strain) {
+      if (!ps.steer_phi) {
+        // Steady preparation: preparation_strain of shear counted from the first time the
+        // packing carries at least half the pressure through to the bottom wall (before that it
+        // is still being compressed).
+        if (pr.loaded_strain > 0.0 || o.pressure_bottom >= 0.5 * ps.pressure)
+          pr.loaded_strain += weight;
+        if (pr.loaded_strain >= ps.preparation_strain * (1.0 - 1e-12)) break;
+      } else if (pr.prep_strain >= ps.preparation_strain) {
         if (std::abs(phi - ps.phi_target) < ps.phi_tolerance) break;
         if (pr.steer_clock >= interval * (1.0 - 1e-9)) {
           const double step = std::clamp((phi - ps.phi_target) / 0.02, -0.25, 0.25);
@@ -325,7 +339,9 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
     // Next phase.
     Phase next = Phase::done;
     if (ph == Phase::forward && ps.reversals >= 1 && !arrested) next = Phase::reversed;
-    if (ph == Phase::reversed && ps.reversals >= 2) next = Phase::second_reversal;
+    // The second reversal is the paper's test of an arrested state (Fig. 1d inset): does it
+    // flow again at once? A realization still flowing after the first reversal is done.
+    if (ph == Phase::reversed && ps.reversals >= 2 && arrested) next = Phase::second_reversal;
     pr.phase = next;
     pr.phase_start_time = sim.time();
     pr.phase_start_strain = strain_now();
@@ -334,7 +350,7 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
     check_stop();
   }
   RealizationSummary s = summarize(pr);
-  if (ps.reversals >= 2)
+  if (ps.reversals >= 2 && pr.arrested_reversed)
     s.second_verdict = pr.arrested_second
                            ? "arrested after strain " + std::to_string(pr.arrest_strain_second)
                            : "flowing";
