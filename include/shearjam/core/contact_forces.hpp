@@ -21,6 +21,10 @@
 //   overlap statistics are summed per fixed block of pairs (independent of T), then over the
 //   blocks in order. So the forces, the shear rate under stress control and every output are
 //   bit-identical for any thread count (tests/thread_determinism_test.cpp).
+// - A pair whose exact contact needs the iterative common-normal solver (any pair with an
+//   ellipse) is first tested for separation along its last normal (two support functions): a
+//   pair proved apart costs no solve. Exact, since only overlaps make forces here (lubrication,
+//   which needs gaps, calls the geometry itself through visit_pairs).
 // - The threads are a small persistent pool owned by the force field (no thread is created per
 //   step); nothing is allocated per evaluation once the buffers have grown.
 #pragma once
@@ -35,6 +39,7 @@
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/geometry/separation_certificate.hpp>
 #include <stdexcept>
 #include <thread>
 #include <vector>
@@ -547,6 +552,16 @@ class ContactForceField {
         pose_b.axis = image_b.axis;
         NeighbourPair& pair = pairs[p];
         const bool wall = slot.b >= n_;
+        // Pairs that need the common-normal solver: first try to prove them apart along the
+        // last normal (exact; geometry/separation_certificate.hpp).
+        if constexpr (separation::worthwhile<Shape, Shape> ||
+                      separation::worthwhile<Shape, wall_shape_type>) {
+          if (wall ? separation::certified_apart(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_],
+                                                 pose_b, pair.warm)
+                   : separation::certified_apart(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
+                                                 pair.warm))
+            continue;
+        }
         const ContactGeometry g =
             wall ? contact(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_], pose_b, &pair.warm)
                  : contact(shapes[pair.i], pose_a, shapes[pair.j], pose_b, &pair.warm);

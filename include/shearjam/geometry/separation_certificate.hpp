@@ -1,0 +1,51 @@
+// A cheap certificate that two bodies are apart, for hosts that only need overlaps.
+//
+// The signed distance is s = max over unit n of f(n), f(n) = n.(c_j - c_i) - h_i(n) - h_j(-n)
+// (contact_geometry.hpp), so any direction with f(n) > 0 proves s > 0: the bodies do not touch.
+// The direction tried is the pair's warm-start normal (the optimum of the last solve), which stays
+// a separating direction while a pair drifts apart or slides past at a gap. Cost: two support
+// functions (one sqrt per ellipse), against a Newton solve of the common normal.
+//
+// The certificate asks for f(n) > margin (h_i(n) + h_j(-n)) with margin = 1e-9: round-off in
+// a stored normal that is unit to a few ulp cannot turn a touching pair into a certified one.
+// Only pairs whose exact contact needs the iterative solver (any pair with an ellipse) use it;
+// for the closed forms (discs, spherocylinders) worthwhile<SI, SJ> is false and the check
+// compiles away.
+#pragma once
+
+#include <cmath>
+#include <policies/shape/disc.hpp>
+#include <policies/shape/ellipse.hpp>
+#include <policies/shape/spherocylinder.hpp>
+#include <shearjam/geometry/contact_geometry.hpp>
+#include <type_traits>
+
+namespace shearjam::separation {
+
+/// Support function h(n) of a body with its axis precomputed in the pose (no trigonometry).
+inline double support(const Disc& d, const Pose&, const Vec2&) { return 0.5 * d.diameter; }
+inline double support(const Ellipse& e, const Pose& p, const Vec2& n) {
+  const double c = n.dot(p.axis), s = cross(p.axis, n);  // n along the major and minor axes
+  return 0.5 * std::sqrt(e.a * e.a * c * c + e.b * e.b * s * s);
+}
+inline double support(const Spherocylinder& s, const Pose& p, const Vec2& n) {
+  return 0.5 * (s.a - s.b) * std::abs(n.dot(p.axis)) + 0.5 * s.b;
+}
+
+/// The certificate is worth its two support functions only where the exact solve is iterative.
+template <class SI, class SJ>
+inline constexpr bool worthwhile = std::is_same_v<SI, Ellipse> || std::is_same_v<SJ, Ellipse>;
+
+inline constexpr double margin = 1e-9;
+
+/// True when the warm-start normal proves the bodies apart (false when it cannot say).
+template <class SI, class SJ>
+bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
+                     const WarmStart& warm) {
+  if (!warm.valid) return false;
+  const Vec2 n = warm.normal();
+  const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
+  return n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
+}
+
+}  // namespace shearjam::separation
