@@ -100,17 +100,27 @@ def analyse_realization(run_dir):
     rev = [s for s in series if s["phase"] == REVERSED]
     sec = [s for s in series if s["phase"] == SECOND]
     r["phi"] = fwd[0]["phi"] if fwd else r["prep_phi"]
-    r["mean_rate"] = summary["mean_shear_rate"]
-    r["mean_P"] = summary["mean_pressure"]
-    r["mean_Z"] = summary["mean_Z"]
-    r["mean_theta"] = summary["mean_theta_deg"]
-    r["mean_S2"] = summary["mean_S2"]
+    # forward-phase means over all its rows (the preparation already sheared in this direction;
+    # a run that arrested before the reversal may have no rows in the summary's averaging window)
+    if fwd:
+        r["mean_P"] = float(np.mean([0.5 * (s["pressure_top"] + s["pressure_bottom"]) for s in fwd]))
+        r["mean_Z"] = float(np.mean([s["Z"] for s in fwd]))
+        r["mean_theta"] = float(np.mean([s["theta_deg"] for s in fwd]))
+        r["mean_S2"] = float(np.mean([s["S2"] for s in fwd]))
+        span = fwd[-1]["t"] - fwd[0]["t"]
+        r["mean_rate"] = (fwd[-1]["strain"] - fwd[0]["strain"]) / span if span > 0 else 0.0
+    else:
+        r["mean_P"], r["mean_Z"] = r["prep_P"], r["prep_Z"]
+        r["mean_theta"], r["mean_S2"] = r["prep_theta_deg"], r["prep_S2"]
+        r["mean_rate"] = summary["mean_shear_rate"]
+    if summary["mean_shear_rate"] > 0:
+        r["mean_rate"] = summary["mean_shear_rate"]
     r["verdict"] = summary["verdict"]
     r["arrested"] = 1 if summary["arrested"] else 0
     r["arrested_before"] = 1 if summary["verdict"] == "arrested before reversal" else 0
     r["arrest_strain"] = summary["arrest_strain"] if summary["arrested"] else float("nan")
     r["second_verdict"] = summary.get("second_verdict", "")
-    p_ref = r["mean_P"] if r["mean_P"] > 0 else r["prep_P"]
+    p_ref = r["mean_P"]
     if rev:
         pressures = [0.5 * (s["pressure_top"] + s["pressure_bottom"]) for s in rev]
         r["peak_P_ratio"] = max(pressures) / p_ref

@@ -30,7 +30,7 @@ done
 [ -n "$out" ] || out="runs/reproduce-$mode"
 studies=examples/studies/reproduction
 if [ "$mode" = quick ]; then
-  list=(alpha3_dense alpha3_dilute alpha1 alpha204)
+  list=(alpha3_dense alpha3_dilute alpha1 alpha204 walls_disc walls_ellipse)
 else
   list=(alpha3 alpha1 alpha204 walls_disc walls_ellipse lubrication)
 fi
