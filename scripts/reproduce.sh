@@ -30,8 +30,7 @@ done
 [ -n "$out" ] || out="runs/reproduce-$mode"
 studies=examples/studies/reproduction
 if [ "$mode" = quick ]; then
-  list=(alpha3_implicit alpha3_dense alpha3_dilute alpha204 alpha204_implicit alpha1 alpha1_implicit
-        walls_disc walls_ellipse)
+  list=(alpha3 alpha3_explicit alpha204 alpha1 walls_disc walls_ellipse)
 else
   list=(alpha3 alpha1 alpha204 walls_disc walls_ellipse lubrication)
 fi
