@@ -51,7 +51,9 @@ TEST(OverdampedLimit, DensityZeroGivesTheOverdampedVelocitiesOnAWalledPacking) {
   auto od = testing::walled_scene<Ellipse, Ellipse, CappedEuler>(
       40, 2.0, 0.4, 3, Driving{Control::pressure, 0.05, 1.0, 0.0}, IntegratorSettings{});
   od.advance_to(100.0);  // compressed: many contacts, wall contacts included
-  od.set_driving(Driving{Control::stress, 0.0, 0.0, 0.3});
+  // sigma above the prepared state's shear stress (about 0.3 P at this rate between these walls),
+  // so that the packing flows forward from the start
+  od.set_driving(Driving{Control::stress, 0.0, 0.0, 0.6});
   state_type ref;
   od.system().force_rebuild(od.state());
   od.system().evaluate(od.state(), ref, od.time());
@@ -184,7 +186,9 @@ TEST(SmallStokesNumber, AWalledPackingFollowsTheDragOnlyOverdampedRun) {
   auto od = testing::walled_scene<Ellipse, Ellipse, Euler>(
       40, 2.0, 0.4, 3, Driving{Control::pressure, 0.05, 1.0, 0.0}, IntegratorSettings{.dt = 2e-3});
   od.advance_to(40.0);
-  od.set_driving(Driving{Control::stress, 0.0, 0.0, 0.3});
+  // sigma above the prepared state's shear stress (about 0.3 P at this rate between these walls),
+  // so that the packing flows forward from the start
+  od.set_driving(Driving{Control::stress, 0.0, 0.0, 0.6});
   state_type v0;
   od.system().force_rebuild(od.state());
   od.system().evaluate(od.state(), v0, od.time());

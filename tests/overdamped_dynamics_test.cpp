@@ -85,9 +85,14 @@ TEST(StressControl, TopWallForceBalanceHoldsToRoundOff) {
 
 TEST(StressControl, JammedPackingArrestsWithoutStallingTheStepper) {
   auto sim = walled_scene<Disc, Disc, Dopri5>(
-      40, 1.0, 0.4, 5, pressure(0.0, 1.0),
+      40, 1.0, 0.4, 5, pressure(0.0, 20.0),
       IntegratorSettings{.dt = 1e-3, .abs_tol = 1e-8, .rel_tol = 1e-8});
-  sim.advance_to(200.0);  // compress at P = 1, k = 1e3 P, no shear: a jammed packing
+  // A jammed packing: compress at 20 P, then relax at P = 1 (k = 1e3 P), no shear. (Compressed
+  // at P = 1 only, the packing of these impermeable walls had Z = 2.7 and yielded at sigma =
+  // 0.01 P for a strain of 0.5 before it arrested: not yet jammed.)
+  sim.advance_to(100.0);
+  sim.set_driving(pressure(0.0, 1.0));
+  sim.advance_to(200.0);
   auto obs = measure(sim, {});
   ASSERT_GT(obs.phi, 0.8) << "the packing did not compress";
   ASSERT_GT(obs.pressure_top, 0.5);
