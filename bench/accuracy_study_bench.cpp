@@ -19,6 +19,9 @@
 //
 //   accuracy_study_bench integrators OUT.csv [particles seeds strain_fwd strain_rev rate]
 //   accuracy_study_bench stiffness   OUT.csv [particles seeds strain_fwd strain_rev rate]
+//   accuracy_study_bench implicit    OUT.csv [particles seeds strain_fwd strain_rev rate [k]]
+//     (issue 8: Euler 0.2 t_c against implicit Euler at strain per step 1e-3, 3e-3, 3e-4; k/P
+//     from the 8th argument, default 1e3; the first seed from the 9th, default 1000)
 // Rows are CSV; scripts/plot_accuracy.py turns them into docs/accuracy.md's table and figure.
 #include <algorithm>
 #include <atomic>
@@ -35,6 +38,7 @@
 #include <policies/integrator/capped_euler.hpp>
 #include <policies/integrator/controlled.hpp>
 #include <policies/integrator/fixed_step.hpp>
+#include <policies/integrator/implicit_euler.hpp>
 #include <policies/shape/ellipse.hpp>
 #include <random>
 #include <shearjam/protocol/placement.hpp>
@@ -213,6 +217,10 @@ sj::IntegratorSettings settings_for(const Prepared& p, const Case& c) {
   if (c.knob == "dt/t_c") is.dt = c.value * p.t_contact;
   if (c.knob == "tol/<b>") is.abs_tol = c.value * p.mean_b;
   if (c.knob == "cap/<b>") is.max_displacement = c.value * p.mean_b;
+  if (c.knob == "strain/step") {
+    is.max_strain_step = c.value;
+    is.dt = 0.2 * p.t_contact;  // the first trial step; it grows by itself
+  }
   return is;
 }
 
@@ -282,6 +290,7 @@ void dispatch(const std::string& name, F&& f) {
   if (name == "runge_kutta_cash_karp54") return f.template operator()<sj::CashKarp54>();
   if (name == "runge_kutta_dopri5") return f.template operator()<sj::Dopri5>();
   if (name == "runge_kutta_dopri5_dense") return f.template operator()<sj::Dopri5Dense>();
+  if (name == "implicit_euler") return f.template operator()<sj::ImplicitEuler>();
   throw std::invalid_argument("unknown integrator " + name);
 }
 
@@ -357,8 +366,10 @@ int main(int argc, char** argv) {
   const Case reference{"runge_kutta_dopri5", "tol/<b>", 1e-8};
   std::vector<double> stiffnesses = {1e3};
   if (study == "stiffness") stiffnesses = {1e2, 1e3, 1e4};
+  if (study == "implicit" && argc > 8) stiffnesses = {std::stod(argv[8])};
   for (int s = 0; s < seeds; ++s) {
-    const unsigned seed = 1000 + static_cast<unsigned>(s);
+    const unsigned first_seed = argc > 9 ? static_cast<unsigned>(std::stoul(argv[9])) : 1000u;
+    const unsigned seed = first_seed + static_cast<unsigned>(s);
     for (double k : stiffnesses) {
       sc.stiffness = k;
       const Prepared p = prepare(sc, seed);
@@ -368,6 +379,13 @@ int main(int argc, char** argv) {
       std::vector<Case> cases;
       if (study == "integrators") {
         cases = integrator_cases();
+      } else if (study == "implicit") {
+        // Issue 8: explicit Euler at the default 0.2 t_c (the reference of the trajectory
+        // error) against implicit Euler at three caps on the strain per step.
+        cases = {{"euler", "dt/t_c", 0.2},
+                 {"implicit_euler", "strain/step", 1e-3},
+                 {"implicit_euler", "strain/step", 3e-3},
+                 {"implicit_euler", "strain/step", 3e-4}};
       } else {
         // The app's default integrator at every stiffness: Euler at 0.2 t_c.
         cases = {{"euler", "dt/t_c", 0.2}};

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <policies/integrator/implicit_euler.hpp>
 #include <shearjam/observables/observables.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <tuple>
@@ -126,6 +127,17 @@ TEST(Stiffness, VeryStiffContactsKOverP1e5CompressAndShearWithoutNaN) {
     EXPECT_LT(s.max_overlap, 1e-2) << "pass " << pass;
     EXPECT_GT(s.strain, 0.0) << "pass " << pass << ": sigma > 0 must shear forward";
   }
+}
+
+// The implicit stepper at k / P = 1e5 (issue 8): the same checks, with steps far above the
+// explicit limit (the first trial step is 1e-5, it grows by itself).
+TEST(Stiffness, VeryStiffContactsKOverP1e5WithImplicitEuler) {
+  IntegratorSettings is{.dt = 1e-5, .abs_tol = 1e-9};
+  const auto [c, s] = compress_then_shear<ImplicitEuler>(24, 3.0, 1e5, 11, 2.0, 2.0, 0.1, is);
+  EXPECT_GT(c.phi, 0.6) << "the packing did not compress";
+  EXPECT_LT(c.max_overlap, 1e-2);
+  EXPECT_LT(s.max_overlap, 1e-2);
+  EXPECT_GT(s.strain, 0.0) << "sigma > 0 must shear forward";
 }
 
 TEST(Stiffness, VerySoftContactsKOverP1e1CompressAndShearWithoutNaN) {
@@ -338,6 +350,12 @@ TEST(StressControl, JammedPackingReportsArrestWithDopri5) {
 // contacts (<Z> 2.1 against 4.74). The step is now also bounded by 0.2 contact_time().
 TEST(StressControl, CappedEulerKeepsAnArrestedPackingArrested) {
   jammed_packing_reports_arrest<CappedEuler>({.dt = 1e-3, .max_displacement = 0.006});
+}
+
+// The implicit stepper (issue 8) reports the arrest without stalling: its step grows as the
+// packing stops, bounded by the contact changes and the strain per step.
+TEST(StressControl, JammedPackingReportsArrestWithImplicitEuler) {
+  jammed_packing_reports_arrest<ImplicitEuler>({.dt = 1e-3, .abs_tol = 1e-8});
 }
 
 TEST(Reversal, ReversalExactlyAtAnOutputTimeComesAfterExactlyTheScheduledRows) {

@@ -21,7 +21,8 @@ int info_command(const std::vector<std::string>& args) {
             << "policies: shapes disc, ellipse, spherocylinder; contact laws hookean, hertzian "
                "(library); hydrodynamics stokes_drag; boundaries rough_walls, unbounded; "
                "integrators capped_euler, euler, runge_kutta4, runge_kutta_cash_karp54, "
-               "runge_kutta_dopri5, runge_kutta_dopri5_dense\n"
+               "runge_kutta_dopri5, runge_kutta_dopri5_dense, implicit_euler (disc and ellipse "
+               "variants), semi_implicit_euler (lubrication)\n"
             << "compiled-in variants (" << compiled_variants().size() << "):\n";
   for (const auto& v : compiled_variants()) std::cout << "  " << v.type_name << "\n";
   std::cout << "Other combinations: compile a custom variant, see examples/custom_variant.\n";

@@ -5,6 +5,7 @@
 #include <policies/integrator/capped_euler.hpp>
 #include <policies/integrator/controlled.hpp>
 #include <policies/integrator/fixed_step.hpp>
+#include <policies/integrator/implicit_euler.hpp>
 #include <policies/integrator/semi_implicit_euler.hpp>
 #include <policies/shape/disc.hpp>
 #include <policies/shape/ellipse.hpp>

@@ -15,7 +15,8 @@ const std::vector<Variant>& compiled_variants() {
 }
 
 namespace {
-std::string integrator_key(const Scene& s) { return s.integrator; }
+/// The integrator a variant must answer to (integrator = auto resolved, docs/implicit.md).
+std::string integrator_key(const Scene& s) { return s.resolved_integrator(); }
 }  // namespace
 
 const Variant* find_variant(const Scene& scene, std::string& nearest) {

@@ -10,8 +10,10 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
@@ -22,6 +24,9 @@
 #include <shearjam/core/particles.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/jacobian/contact_stiffness.hpp>
+#include <shearjam/jacobian/drag_jacobian.hpp>
+#include <shearjam/jacobian/wall_coupling.hpp>
 #include <stdexcept>
 #include <vector>
 
@@ -174,6 +179,68 @@ class OverdampedSystem {
            particles_.hydro.capacity() * sizeof(typename Hydro::particle_constants);
   }
 
+  // ---- implicit steppers (policies/integrator/implicit_euler.hpp) ----------------------------
+  // Additive: a member of a class template is compiled only when a stepper calls it, so explicit
+  // variants do not pay for any of this.
+
+  /// The stiffness of every contact at state x (jacobian/contact_stiffness.hpp), in pair-list
+  /// order, with the state entries of its coordinates: particle i -> 3i..3i+2, the top wall's
+  /// (x_top, H) for its particles (it moves rigidly; a wall particle does not turn), none for the
+  /// bottom wall. geometric = false drops the f hess(delta) part. Warm starts are not changed.
+  void contact_stiffness(const state_type& x, bool geometric, std::vector<PairStiffness>& out) {
+    out.clear();
+    const Law& law = forces_.contact_law();
+    forces_.visit_pairs(
+        particles_.shape, x, 0.0,
+        [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j, const Pose& pose_j,
+            bool /*wall*/) {
+          WarmStart warm = pair.warm;
+          const Shape& shape_i = particles_.shape[pair.i];
+          const ContactGeometry g = contact(shape_i, pose_i, shape_j, pose_j, &warm);
+          if (!(g.signed_distance < 0.0)) return;
+          const OverlapDerivatives d = overlap_derivatives(shape_i, pose_i, shape_j, pose_j, g);
+          PairStiffness p;
+          p.dof = pair_dofs(pair.i, pair.j);
+          p.K = shearjam::contact_stiffness(law, -g.signed_distance, d, geometric);
+          p.i = pair.i;
+          p.j = pair.j;
+          p.overlap = -g.signed_distance;
+          out.push_back(p);
+        });
+  }
+
+  /// The state entries of every listed pair (the sparsity pattern of the contact stiffness for the
+  /// current neighbour list, whether or not the pair touches).
+  void neighbour_pair_dofs(std::vector<std::array<std::int32_t, 6>>& out) const {
+    out.clear();
+    for (const auto& p : forces_.neighbours().pairs()) out.push_back(pair_dofs(p.i, p.j));
+  }
+
+  /// Drag matrix, affine velocity and their derivatives of particle i at state x and shear rate
+  /// gammadot (jacobian/drag_jacobian.hpp).
+  DragTerms drag_terms(std::int32_t i, const state_type& x,
+                       double gammadot) const requires std::same_as<Hydro, StokesDrag> {
+    return stokes_drag_terms(particles_.hydro[i], x[3 * i + 1], unit(x[3 * i + 2]), gammadot);
+  }
+
+  /// How the wall's degrees of freedom enter an implicit step (jacobian/wall_coupling.hpp).
+  WallCoupling wall_coupling(const state_type& x) const {
+    WallCoupling w;
+    w.control = driving_.control;
+    w.shear_rate = driving_.shear_rate;
+    w.particles = n_;
+    if constexpr (has_walls) {
+      w.has_walls = true;
+      const double L = forces_.boundary().length();
+      w.eta_L = prm_.eta_f * L;
+      w.zeta_x = prm_.eta_f * L / x[3 * n_ + 1];
+      w.zeta_H = prm_.wall_drag;
+    } else {
+      (void)x;
+    }
+    return w;
+  }
+
   // ---- access ----------------------------------------------------------------------------------
   const EvaluationRecord& last_evaluation() const { return record_; }
   /// Contacts of each flowing particle at the last evaluation (wall contacts included).
@@ -209,6 +276,20 @@ class OverdampedSystem {
     } else {
       return Hydro::mobility(particles_.hydro[i], force, torque, unit(theta), u_f, gammadot);
     }
+  }
+
+  /// State entries of the coordinates of pair (i, j) (j >= n_: wall body j - n_).
+  std::array<std::int32_t, 6> pair_dofs(std::int32_t i, std::int32_t j) const {
+    std::array<std::int32_t, 6> d{3 * i, 3 * i + 1, 3 * i + 2, -1, -1, -1};
+    if (j < n_) {
+      d[3] = 3 * j;
+      d[4] = 3 * j + 1;
+      d[5] = 3 * j + 2;
+    } else if (j - n_ >= forces_.bottom_wall_count()) {
+      d[3] = 3 * n_;
+      d[4] = 3 * n_ + 1;
+    }
+    return d;
   }
 
   void check_state(const state_type& x, double t) const {

@@ -21,6 +21,10 @@ struct IntegratorSettings {
   double dt_max = std::numeric_limits<double>::infinity();  // cap on any step
   double stability_fraction = 0.2;  // capped Euler: steps below this fraction of contact_time()
   double dt_min = 1e-14;            // a smaller accepted step means the stepper stalled
+  // implicit Euler (implicit_euler.hpp)
+  double contact_change_target = 0.015;  // fraction of contacts that open or close per step
+  double max_strain_step = 3e-4;         // largest strain |gammadot| dt per step (docs/implicit.md)
+  int newton_max_iterations = 12;        // Newton iterations before the step is rejected
 };
 
 /// The stepper could not make progress (step size underflow or endless rejections).

@@ -76,6 +76,16 @@ struct Scene {
 
   bool stress_sigma_auto() const { return sigma == "auto"; }
   std::string resolved_wall_shape() const { return wall_shape == "same" ? shape : wall_shape; }
+  /// integrator = auto (docs/implicit.md): implicit Euler where it was measured faster than
+  /// explicit Euler at 0.2 t_c with the same observables (drag only, k / P >= 1e3), for the
+  /// variants that have it (discs or ellipses between walls of their own shape); explicit Euler
+  /// (the default) otherwise.
+  std::string resolved_integrator() const {
+    if (integrator != "auto") return integrator;
+    const bool has_implicit = hydrodynamics == "drag" && (shape == "disc" || shape == "ellipse") &&
+                              resolved_wall_shape() == shape;
+    return has_implicit && stiffness >= 1e3 ? "implicit_euler" : "euler";
+  }
   double resolved_wall_aspect_ratio() const {
     if (resolved_wall_shape() == "disc") return 1.0;
     return wall_aspect_ratio > 0.0 ? wall_aspect_ratio : aspect_ratio;
@@ -193,9 +203,15 @@ inline const std::vector<KeySpec>& key_specs() {
               [](const Scene& s) { return s.sigma; }},
       SJ_DOUBLE(shear_rate, 0.0, 1e6, true, "(0, 1e6]", "imposed shear rate (rate control)"),
       SJ_DOUBLE(pressure, 0.0, 1e9, true, "(0, 1e9]", "P_ext of the preparation"),
-      SJ_CHOICE(integrator, "odeint stepper policy",
-                {"capped_euler", "euler", "runge_kutta4", "runge_kutta_cash_karp54",
-                 "runge_kutta_dopri5", "runge_kutta_dopri5_dense", "semi_implicit_euler"}),
+      SJ_CHOICE(
+          integrator,
+          "odeint stepper policy: euler (dt = 0.2 t_c), capped_euler, runge_kutta4, "
+          "runge_kutta_cash_karp54, runge_kutta_dopri5(_dense), semi_implicit_euler "
+          "(lubrication), implicit_euler (backward Euler, drag only, disc and ellipse "
+          "variants; Newton tolerance = tolerance <b>; docs/implicit.md), auto (implicit_euler "
+          "for drag-only disc or ellipse variants at stiffness >= 1e3, else euler)",
+          {"capped_euler", "euler", "runge_kutta4", "runge_kutta_cash_karp54", "runge_kutta_dopri5",
+           "runge_kutta_dopri5_dense", "semi_implicit_euler", "implicit_euler", "auto"}),
       SJ_DOUBLE(tolerance, 0.0, 1e-1, true, "(0, 0.1]", "error tolerance of controlled steppers"),
       SJ_DOUBLE(dt, 0.0, 1e6, false, "0 (automatic) or > 0", "time step of fixed steppers"),
       SJ_DOUBLE(max_displacement, 0.0, 0.5, true, "(0, 0.5]", "capped Euler: step cap / <b>"),
@@ -280,6 +296,10 @@ inline void validate_scene(const Scene& s) {
   if (s.hydrodynamics == "lubrication" && s.boundary != "walls")
     throw SceneError("key 'hydrodynamics' = lubrication with boundary = " + s.boundary +
                      " (allowed: walls)");
+  if (s.hydrodynamics == "lubrication" && s.resolved_integrator() == "implicit_euler")
+    throw SceneError(
+        "key 'integrator' = implicit_euler with hydrodynamics = lubrication (allowed: with "
+        "hydrodynamics = drag, the overdamped runs)");
   if (s.hydrodynamics == "drag" && s.integrator == "semi_implicit_euler")
     throw SceneError(
         "key 'integrator' = semi_implicit_euler with hydrodynamics = drag (allowed: with "

@@ -1,0 +1,194 @@
+// The Newton matrix of a backward Euler step of the overdamped system, assembled sparsely.
+//
+// The step solves, for every free state entry (drag_jacobian.hpp, wall_coupling.hpp),
+//   E(z) = D(z) [ (z - z^n) / h - v(z) ] = 0,
+// v the system's right-hand side (so the solution is exactly backward Euler of the explicit
+// steppers' ODE). Its Jacobian splits into
+//   dE/dz = A + u k^T + N,
+//   A = blockdiag(D_i) / h + K + (zeta_x or zeta_H) / h on a free wall entry     (symmetric)
+//   u k^T: the stress-control coupling (rank one; zero under rate and pressure control)
+//   N: the orientation dependence of D and the derivatives of the affine velocity (non-symmetric,
+//      relative size strain per step; drag_block() of drag_jacobian.hpp has them).
+// This class assembles A (lower triangle) on a sparsity pattern fixed per neighbour-list build
+// (all listed pairs, touching or not), factorises it with Eigen's SimplicialLDLT (fill-reducing
+// ordering computed once per build by analyzePattern), and solves (A + u k^T) x = b by
+// Sherman-Morrison with two solves against the one factorisation; N stays in the residual.
+// Fixed entries (the wall's under rate control, H under stress control) get a unit diagonal and
+// no coupling, so their correction is zero.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <algorithm>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <shearjam/core/state.hpp>
+#include <shearjam/jacobian/contact_stiffness.hpp>
+#include <shearjam/jacobian/drag_jacobian.hpp>
+#include <shearjam/jacobian/wall_coupling.hpp>
+#include <stdexcept>
+#include <vector>
+
+namespace shearjam {
+
+class BackwardEulerMatrix {
+ public:
+  using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+  /// Which state entries are unknowns of the step.
+  static std::vector<char> free_entries(std::size_t size, const WallCoupling& wc) {
+    std::vector<char> f(size, 1);
+    if (wc.has_walls) {
+      const std::size_t w = 3 * static_cast<std::size_t>(wc.particles);
+      f[w] = wc.x_top_free();
+      f[w + 1] = wc.height_free();
+    }
+    return f;
+  }
+
+  /// A, u and k at state z for step h and shear rate gammadot (that of the last evaluation).
+  template <class System>
+  void assemble(System& sys, const state_type& z, double h, double gammadot, bool geometric,
+                const WallCoupling& wc) {
+    const std::int32_t N = wc.particles;
+    const std::size_t n = z.size();
+    free_ = free_entries(n, wc);
+    const long generation = sys.neighbours().generation();
+    if (!solver_.analysed || generation != generation_ || n != size_ || free_ != pattern_free_)
+      build_pattern(sys, n);
+    std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
+    coupled_ = wc.x_top_free();
+    u_.setZero(static_cast<Eigen::Index>(n));
+    k_.setZero(static_cast<Eigen::Index>(n));
+    for (std::int32_t i = 0; i < N; ++i) {
+      const DragTerms d = sys.drag_terms(i, z, gammadot);
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b <= a; ++b) at(3 * i + a, 3 * i + b) += d.D(a, b) / h;
+      if (coupled_) u_.segment<3>(3 * i) = d.D * d.dw_dgammadot / wc.eta_L;
+    }
+    if (wc.has_walls) {
+      const int w = 3 * N;
+      at(w, w) += wc.x_top_free() ? wc.zeta_x / h : 1.0;
+      at(w + 1, w + 1) += wc.height_free() ? wc.zeta_H / h : 1.0;
+    }
+    sys.contact_stiffness(z, geometric, contacts_);
+    const int w = 3 * N;
+    for (const PairStiffness& p : contacts_) {
+      for (int a = 0; a < 6; ++a) {
+        const int da = p.dof[a];
+        if (da < 0 || !free_[da]) continue;
+        for (int b = 0; b < 6; ++b) {
+          const int db = p.dof[b];
+          if (db < 0 || !free_[db]) continue;
+          if (da >= db) at(da, db) += p.K(a, b);
+          if (coupled_ && da == w) k_[db] += p.K(a, b);
+        }
+      }
+    }
+  }
+
+  /// Factorises A; false when it is not positive definite (the caller may drop the geometric
+  /// stiffness and assemble again).
+  bool factorize() {
+    ldlt().factorize(A_);
+    if (ldlt().info() != Eigen::Success) return false;
+    if (!(ldlt().vectorD().minCoeff() > 0.0)) return false;
+    if (coupled_) {
+      w_ = ldlt().solve(u_);
+      denominator_ = 1.0 + k_.dot(w_);
+      if (!(std::abs(denominator_) > 1e-12)) return false;
+    }
+    return true;
+  }
+
+  /// Solves (A + u k^T) x = b.
+  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    x = ldlt().solve(b);
+    if (coupled_) x -= w_ * (k_.dot(x) / denominator_);
+  }
+
+  /// The contacts of the last assembly (their stiffness and who touches whom).
+  const std::vector<PairStiffness>& contacts() const { return contacts_; }
+  /// A as a dense symmetric matrix, and the rank-one factors (tests).
+  Eigen::MatrixXd dense_symmetric() const {
+    Eigen::MatrixXd d = Eigen::MatrixXd(A_);
+    return d.selfadjointView<Eigen::Lower>();
+  }
+  const Eigen::VectorXd& low_rank_u() const { return u_; }
+  const Eigen::VectorXd& low_rank_k() const { return k_; }
+  const std::vector<char>& free() const { return free_; }
+  long pattern_builds() const { return pattern_builds_; }
+  Eigen::Index nonzeros() const { return A_.nonZeros(); }
+
+ private:
+  /// Lower-triangle entries of all blocks any listed pair can fill, plus the diagonal blocks.
+  template <class System>
+  void build_pattern(System& sys, std::size_t n) {
+    std::vector<Eigen::Triplet<double, int>> t;
+    const int N = static_cast<int>(n / 3);
+    for (int i = 0; i < N; ++i)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b <= a; ++b) t.emplace_back(3 * i + a, 3 * i + b, 0.0);
+    for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
+      t.emplace_back(static_cast<int>(k), static_cast<int>(k), 0.0);
+    sys.neighbour_pair_dofs(pair_dofs_);
+    for (const auto& d : pair_dofs_)
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b < 6; ++b)
+          if (d[a] >= 0 && d[b] >= 0 && free_[d[a]] && free_[d[b]] && d[a] >= d[b])
+            t.emplace_back(d[a], d[b], 0.0);
+    A_.resize(static_cast<int>(n), static_cast<int>(n));
+    A_.setFromTriplets(t.begin(), t.end());
+    A_.makeCompressed();
+    ldlt().analyzePattern(A_);
+    solver_.analysed = true;
+    generation_ = sys.neighbours().generation();
+    size_ = n;
+    pattern_free_ = free_;
+    ++pattern_builds_;
+  }
+
+  /// The stored entry (r, c), r >= c; every entry a contact fills is in the pattern.
+  double& at(int r, int c) {
+    const int* rows = A_.innerIndexPtr();
+    const int b = A_.outerIndexPtr()[c], e = A_.outerIndexPtr()[c + 1];
+    const int* p = std::lower_bound(rows + b, rows + e, r);
+    if (p == rows + e || *p != r)
+      throw std::logic_error("BackwardEulerMatrix: entry outside the neighbour-list pattern");
+    return A_.valuePtr()[p - rows];
+  }
+
+  using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower>;
+  /// The factorisation is not copyable: a copy starts a fresh one (and analyses again).
+  struct Solver {
+    std::unique_ptr<Ldlt> ldlt = std::make_unique<Ldlt>();
+    bool analysed = false;
+    Solver() = default;
+    Solver(const Solver&) : ldlt(std::make_unique<Ldlt>()) {}
+    Solver& operator=(const Solver&) {
+      ldlt = std::make_unique<Ldlt>();
+      analysed = false;
+      return *this;
+    }
+    Solver(Solver&&) noexcept = default;
+    Solver& operator=(Solver&&) noexcept = default;
+  };
+  Ldlt& ldlt() { return *solver_.ldlt; }
+  const Ldlt& ldlt() const { return *solver_.ldlt; }
+
+  SparseMatrix A_;
+  Solver solver_;
+  Eigen::VectorXd u_, k_, w_;
+  double denominator_ = 1.0;
+  bool coupled_ = false;
+  std::vector<char> free_, pattern_free_;
+  std::vector<PairStiffness> contacts_;
+  std::vector<std::array<std::int32_t, 6>> pair_dofs_;
+  long generation_ = -1;
+  std::size_t size_ = 0;
+  long pattern_builds_ = 0;
+};
+
+}  // namespace shearjam

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# End to end (issue 8): `integrator = implicit_euler` runs the reversal protocol on a tiny ellipse
+# scene and a tiny disc scene, writes every output without NaN, is documented in
+# `shearjam run --help`, is refused with lubrication, and integrator = auto picks it at k/P >= 1e3.
+set -uo pipefail
+app=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "FAIL: $*"; exit 1; }
+
+help=$("$app" run --help) || fail "run --help failed"
+echo "$help" | grep -q "implicit_euler" || fail "run --help does not document implicit_euler"
+echo "$help" | grep -q "auto (implicit_euler" || fail "run --help does not document auto"
+
+tiny=(--set particles=16 --set phi=0.8 --set box_aspect=2 --set stiffness=1000
+      --set shear_rate=0.05 --set integrator=implicit_euler --set preparation_strain=0.5
+      --set strain_before_reversal=1 --set strain_after_reversal=0.6 --set output_every=0.05
+      --set snapshot_every=0.5 --set realizations=1 --set threads=1 --set figures=false
+      --set preparation_max_strain=30)
+for shape in ellipse disc; do
+  ar=2
+  [ "$shape" = disc ] && ar=1
+  out="$work/$shape"
+  "$app" run "${tiny[@]}" --set shape=$shape --set aspect_ratio=$ar --output "$out" --quiet \
+    || fail "the tiny $shape run with implicit_euler failed: $(cat "$out"/realization_000/error.txt 2>/dev/null)"
+  for f in timeseries.csv preparation.csv summary.json; do
+    [ -s "$out/realization_000/$f" ] || fail "$shape: missing realization_000/$f"
+  done
+  grep -qi nan "$out/realization_000/timeseries.csv" && fail "$shape: NaN in the time series"
+  grep -q '^integrator = implicit_euler$' "$out/scene.ini" || fail "$shape: scene.ini integrator"
+  grep -q 'ImplicitEuler\|implicit_euler' "$out/meta.json" || fail "$shape: meta.json variant"
+  rows=$(wc -l < "$out/realization_000/timeseries.csv")
+  [ "$rows" -gt 10 ] || fail "$shape: only $rows time-series lines"
+done
+
+# integrator = auto picks implicit Euler at k/P >= 1e3 and explicit Euler below.
+"$app" run "${tiny[@]}" --set integrator=auto --output "$work/auto" --quiet || fail "auto run"
+grep -q 'rough_walls<ellipse>, implicit_euler>' "$work/auto/meta.json" \
+  || fail "auto at k/P = 1e3 did not choose implicit_euler: $(grep variant "$work/auto/meta.json")"
+"$app" run "${tiny[@]}" --set integrator=auto --set stiffness=100 --output "$work/auto2" --quiet \
+  || fail "auto run at k/P = 100"
+grep -q 'rough_walls<ellipse>, euler>' "$work/auto2/meta.json" \
+  || fail "auto at k/P = 100 did not choose euler: $(grep variant "$work/auto2/meta.json")"
+
+out=$("$app" run "${tiny[@]}" --set hydrodynamics=lubrication --output "$work/bad" --quiet 2>&1)
+[ $? -eq 2 ] || fail "implicit_euler with lubrication must be refused (exit 2)"
+echo "$out" | grep -q "key 'integrator'" || fail "the refusal does not name the key: $out"
+
+echo "implicit end to end: all checks passed"

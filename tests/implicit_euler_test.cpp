@@ -1,0 +1,234 @@
+// The implicit (backward) Euler stepper (issue 8): first order against a tight reference, the
+// same physics as explicit Euler on a short run of a small ellipse scene between walls (rate and
+// stress control), bit-identical results for any thread count, rejected steps instead of wrong
+// ones, and a loud stall. Arrest of a jammed packing and k / P = 1e5 are in stability_test.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <policies/integrator/implicit_euler.hpp>
+#include <shearjam/observables/observables.hpp>
+
+#include "support/scenes.hpp"
+
+namespace shearjam {
+namespace {
+
+using FreeSystem = OverdampedSystem<Ellipse, Hookean, StokesDrag, Unbounded>;
+template <class I>
+using FreeSim = Simulation<Ellipse, Hookean, StokesDrag, Unbounded, I>;
+using Walls = RoughWalls<Ellipse>;
+using WallSystem = OverdampedSystem<Ellipse, Hookean, StokesDrag, Walls>;
+template <class I>
+using WallSim = Simulation<Ellipse, Hookean, StokesDrag, Walls, I>;
+
+static_assert(ImplicitSystem<WallSystem> && ImplicitSystem<FreeSystem>);
+static_assert(ImplicitSystem<
+              OverdampedSystem<Spherocylinder, Hookean, StokesDrag, RoughWalls<Spherocylinder>>>);
+
+/// Three overlapping ellipses (alpha = 3) in unbounded shear: a smooth problem as long as no
+/// contact opens.
+template <class I>
+FreeSim<I> cluster(double k, IntegratorSettings is) {
+  StokesDrag hydro(StokesDrag::params{1.0});
+  Particles<Ellipse, StokesDrag> particles;
+  state_type x;
+  const double bodies[3][4] = {
+      {1.0, 0.0, 0.0, 0.3}, {1.2, 0.45, 0.2, 1.1}, {0.9, -0.25, 0.3, -0.6}};
+  for (const auto& b : bodies) {
+    particles.add(Ellipse(b[0], b[0] / 3.0), hydro);
+    x.insert(x.end(), {b[1], b[2], b[3]});
+  }
+  FreeSystem sys(std::move(particles), Unbounded{}, Hookean({k}), hydro, FreeSystem::params{},
+                 {Control::rate, 0.5, 0.0, 0.0});
+  return FreeSim<I>(std::move(sys), x, is);
+}
+
+double max_difference(const state_type& a, const state_type& b) {
+  double d = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) d = std::max(d, std::abs(a[k] - b[k]));
+  return d;
+}
+
+TEST(ImplicitEuler, ConvergesAtFirstOrderToATightReference) {
+  const double k = 20.0, T = 1.0;
+  auto ref = cluster<Dopri5>(k, {.dt = 1e-4, .abs_tol = 1e-12, .rel_tol = 0.0});
+  const long contacts0 = ref.evaluate_now().contacts_flowing;
+  ASSERT_GE(contacts0, 2) << "the cluster must start in contact";
+  ref.advance_to(T);
+  ASSERT_EQ(ref.evaluate_now().contacts_flowing, contacts0) << "a contact opened: not smooth";
+  std::vector<double> error;
+  for (int steps : {20, 40, 80, 160}) {
+    const double h = T / steps;
+    IntegratorSettings is{.dt = h, .abs_tol = 1e-12, .dt_max = h};
+    is.max_strain_step = 1.0;
+    is.contact_change_target = 1.0;
+    is.newton_max_iterations = 40;  // abs_tol 1e-12 takes about 6 (linear rate ~ strain per step)
+    auto sim = cluster<ImplicitEuler>(k, is);
+    const long taken = sim.advance_to(T);
+    EXPECT_EQ(taken, steps) << "fixed steps expected (no rejection, no growth)";
+    error.push_back(max_difference(sim.state(), ref.state()));
+  }
+  for (std::size_t i = 1; i < error.size(); ++i) {
+    const double ratio = error[i - 1] / error[i];
+    EXPECT_GT(ratio, 1.8) << "halving h from T/" << (10 << i) << ": errors " << error[i - 1]
+                          << " -> " << error[i];
+    EXPECT_LT(ratio, 2.2) << "halving h from T/" << (10 << i) << ": errors " << error[i - 1]
+                          << " -> " << error[i];
+  }
+}
+
+/// 24 ellipses (alpha = 3) compressed at P = 1 with k / P = 1e3.
+struct Packing {
+  WallSystem sys;
+  state_type x;
+  double t;
+};
+const Packing& packing() {
+  static const Packing p = [] {
+    auto sim = testing::walled_scene<Ellipse, Ellipse, Dopri5>(
+        24, 3.0, 0.4, 9, {Control::pressure, 0.0, 1.0, 0.0},
+        {.dt = 1e-3, .abs_tol = 1e-7, .rel_tol = 0}, 1e3);
+    sim.advance_to(30.0);
+    return Packing{sim.system(), sim.state(), sim.time()};
+  }();
+  return p;
+}
+
+/// The contact relaxation time min (zeta_a, zeta_b, zeta_Mr / R^2) / k of the packing.
+double contact_time(const WallSystem& sys) {
+  double t = infinity;
+  const auto& p = sys.particles();
+  const double k = sys.contact_law().p.k;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const auto& c = p.hydro[i];
+    const double R = p.shape[i].bounding_radius();
+    t = std::min({t, c.zeta_a / k, c.zeta_b / k, c.zeta_Mr / (k * R * R)});
+  }
+  return t;
+}
+
+template <class I>
+WallSim<I> from_packing(Driving d, IntegratorSettings is) {
+  WallSystem sys = packing().sys;
+  sys.set_driving(d);
+  return WallSim<I>(std::move(sys), packing().x, is, packing().t);
+}
+
+/// Largest distance between the particles of two states (minimum image in x).
+double max_distance(const state_type& a, const state_type& b, std::int32_t n, double L) {
+  double d = 0.0;
+  for (std::int32_t i = 0; i < n; ++i) {
+    double dx = a[3 * i] - b[3 * i];
+    dx -= L * std::nearbyint(dx / L);
+    d = std::max(d, std::hypot(dx, a[3 * i + 1] - b[3 * i + 1]));
+  }
+  return d;
+}
+
+/// Largest non-affine displacement over a run at shear rate g (x_top tracks the affine part).
+double max_nonaffine(const state_type& x0, const state_type& x1, std::int32_t n) {
+  const double strain = (x1[3 * n] - x0[3 * n]) / x0[3 * n + 1];
+  double d = 0.0;
+  for (std::int32_t i = 0; i < n; ++i) {
+    const double dx = x1[3 * i] - x0[3 * i] - strain * x0[3 * i + 1];
+    d = std::max(d, std::hypot(dx, x1[3 * i + 1] - x0[3 * i + 1]));
+  }
+  return d;
+}
+
+IntegratorSettings implicit_settings() {
+  IntegratorSettings is{.dt = 1e-3, .abs_tol = 1e-9};
+  is.max_strain_step = 1e-4;
+  return is;
+}
+
+TEST(ImplicitEuler, AgreesWithExplicitEulerOnAShortRateControlledRun) {
+  const Driving d{Control::rate, 1e-2, 0.0, 0.0};
+  const double tc = contact_time(packing().sys);
+  auto expl = from_packing<Euler>(d, {.dt = 0.2 * tc});
+  auto impl = from_packing<ImplicitEuler>(d, implicit_settings());
+  const double T = packing().t + 5.0;  // strain 0.05
+  const long explicit_steps = expl.advance_to(T);
+  const long implicit_steps = impl.advance_to(T);
+  const std::int32_t n = expl.system().particle_count();
+  const double L = expl.system().boundary().length();
+  const double nonaffine = max_nonaffine(packing().x, expl.state(), n);
+  ASSERT_GT(nonaffine, 1e-3) << "the run must rearrange the packing";
+  // Both are first order; with the implicit step at a strain of 1e-4 the two trajectories agree
+  // to a few per cent of the non-affine motion.
+  EXPECT_LT(max_distance(expl.state(), impl.state(), n, L), 0.05 * nonaffine);
+  const Observables oe = measure(expl, {}), oi = measure(impl, {});
+  EXPECT_NEAR(oi.pressure_top, oe.pressure_top, 0.05 * std::abs(oe.pressure_top));
+  EXPECT_EQ(oi.Z, oe.Z);
+  EXPECT_LT(implicit_steps * 10, explicit_steps) << "the implicit steps must be much longer";
+}
+
+TEST(ImplicitEuler, AgreesWithExplicitEulerOnAShortStressControlledRun) {
+  const Driving d{Control::stress, 0.0, 0.0, 0.5};
+  const double tc = contact_time(packing().sys);
+  auto expl = from_packing<Euler>(d, {.dt = 0.2 * tc});
+  auto impl = from_packing<ImplicitEuler>(d, implicit_settings());
+  const double T = packing().t + 2.0;
+  expl.advance_to(T);
+  impl.advance_to(T);
+  const std::int32_t n = expl.system().particle_count();
+  const double H = packing().x[3 * n + 1];
+  const double strain_e = (expl.state()[3 * n] - packing().x[3 * n]) / H;
+  const double strain_i = (impl.state()[3 * n] - packing().x[3 * n]) / H;
+  ASSERT_GT(strain_e, 1e-3) << "sigma = 0.5 P must shear the packing";
+  EXPECT_NEAR(strain_i, strain_e, 0.03 * strain_e);
+  const double L = expl.system().boundary().length();
+  EXPECT_LT(max_distance(expl.state(), impl.state(), n, L),
+            0.05 * max_nonaffine(packing().x, expl.state(), n));
+}
+
+TEST(ImplicitEuler, ResultsDoNotDependOnTheThreadCount) {
+  const Driving d{Control::stress, 0.0, 0.0, 0.5};
+  auto one = from_packing<ImplicitEuler>(d, implicit_settings());
+  auto two = from_packing<ImplicitEuler>(d, implicit_settings());
+  one.system().set_threads(1);
+  two.system().set_threads(2, 1);
+  const double T = packing().t + 0.5;
+  one.advance_to(T);
+  two.advance_to(T);
+  ASSERT_EQ(one.steps(), two.steps());
+  for (std::size_t k = 0; k < one.state().size(); ++k)
+    ASSERT_EQ(one.state()[k], two.state()[k]) << "entry " << k;
+}
+
+TEST(ImplicitEuler, ATooLongFirstStepIsRejectedAndRetriedNotTakenWrong) {
+  // A first trial step of 100 time units (strain 1 at this rate): the stepper must shorten it.
+  const Driving d{Control::rate, 1e-2, 0.0, 0.0};
+  IntegratorSettings is = implicit_settings();
+  is.dt = 100.0;
+  auto impl = from_packing<ImplicitEuler>(d, is);
+  auto ref = from_packing<ImplicitEuler>(d, implicit_settings());
+  const double T = packing().t + 1.0;
+  impl.advance_to(T);
+  ref.advance_to(T);
+  const auto& st = impl.stepping().stats();
+  EXPECT_GT(st.rejected_newton + st.rejected_contacts + st.rejected_strain, 0);
+  const std::int32_t n = impl.system().particle_count();
+  EXPECT_LT(max_distance(impl.state(), ref.state(), n, impl.system().boundary().length()),
+            0.05 * max_nonaffine(packing().x, ref.state(), n));
+}
+
+TEST(ImplicitEuler, StallsLoudlyWhenNoStepAboveDtMinConverges) {
+  const Driving d{Control::rate, 1e-2, 0.0, 0.0};
+  IntegratorSettings is = implicit_settings();
+  is.dt = 10.0;
+  is.dt_min = 5.0;  // far above any step that keeps the contacts
+  is.newton_max_iterations = 1;
+  auto impl = from_packing<ImplicitEuler>(d, is);
+  try {
+    impl.advance_to(packing().t + 100.0);
+    FAIL() << "expected StepperStalled";
+  } catch (const StepperStalled& e) {
+    EXPECT_NE(std::string(e.what()).find("implicit Euler"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("last rejection"), std::string::npos) << e.what();
+  }
+  for (double v : impl.state()) ASSERT_TRUE(std::isfinite(v));
+}
+
+}  // namespace
+}  // namespace shearjam

@@ -1,0 +1,326 @@
+// The Jacobian blocks of the implicit stepper against central differences of the existing force
+// code (issue 8): the stiffness of one contact for every shape pair in both argument orders, the
+// assembled stiffness of a packing between rough walls (the top wall moving rigidly with x_top,
+// H), and the whole force-form backward Euler Jacobian (drag with its orientation dependence,
+// Jeffery rotation, affine flow and the stress-control coupling of the wall).
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <random>
+#include <shearjam/jacobian/backward_euler_jacobian.hpp>
+#include <shearjam/jacobian/contact_stiffness.hpp>
+#include <shearjam/jacobian/overlap_derivatives.hpp>
+#include <tuple>
+
+#include "support/scenes.hpp"
+
+namespace shearjam {
+namespace {
+
+// ---- one pair
+// ------------------------------------------------------------------------------------
+
+/// The generalized contact force on q = (x_i, y_i, theta_i, x_j, y_j, theta_j) as the force code
+/// computes it (contact_forces.hpp): -f n on i, +f n on j, torques (cp - c) x F.
+template <class SI, class SJ>
+Vector6d code_force(const Hookean& law, const SI& si, const SJ& sj, const Vector6d& q,
+                    ContactGeometry* out = nullptr) {
+  const Pose pi{Vec2{q[0], q[1]}, q[2]}, pj{Vec2{q[3], q[4]}, q[5]};
+  const ContactGeometry g = contact(si, pi, sj, pj);
+  if (out) *out = g;
+  Vector6d G = Vector6d::Zero();
+  if (g.signed_distance >= 0.0) return G;
+  const Vec2 f = law.force(-g.signed_distance) * g.normal;
+  G << -f.x(), -f.y(), SI::has_orientation ? -cross(g.contact_point - pi.centre, f) : 0.0, f.x(),
+      f.y(), SJ::has_orientation ? cross(g.contact_point - pj.centre, f) : 0.0;
+  return G;
+}
+
+/// Which closed-form regime the geometry is in (flank locks and cap branches): a central
+/// difference is meaningful only when all its evaluations share it.
+template <class S>
+int regime(const S& s, const Vec2& n, double theta) {
+  if constexpr (S::has_smooth_support) {
+    return 0;
+  } else {
+    const Vec2 e = unit(theta);
+    if (s.is_flank_normal(n, e)) return 1;
+    return n.dot(e) > 0.0 ? 2 : 3;
+  }
+}
+
+template <class SI, class SJ>
+struct PairCase {
+  using first = SI;
+  using second = SJ;
+};
+
+template <class T>
+class PairStiffnessTest : public ::testing::Test {};
+using Pairs =
+    ::testing::Types<PairCase<Disc, Disc>, PairCase<Disc, Ellipse>, PairCase<Ellipse, Disc>,
+                     PairCase<Ellipse, Ellipse>, PairCase<Disc, Spherocylinder>,
+                     PairCase<Spherocylinder, Disc>, PairCase<Spherocylinder, Spherocylinder>,
+                     PairCase<Ellipse, Spherocylinder>, PairCase<Spherocylinder, Ellipse>>;
+TYPED_TEST_SUITE(PairStiffnessTest, Pairs);
+
+template <class S>
+S make_shape(double a, double alpha) {
+  if constexpr (S::has_orientation)
+    return S(a, a / alpha);
+  else
+    return S(a);
+}
+
+TYPED_TEST(PairStiffnessTest, ForceAndStiffnessAreMinusTheFirstAndSecondDerivativesOfTheEnergy) {
+  using SI = typename TypeParam::first;
+  using SJ = typename TypeParam::second;
+  const Hookean law({1e3});
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int checked = 0, locked = 0, free_normal = 0;
+  for (int trial = 0; trial < 4000 && checked < 60; ++trial) {
+    const SI si = make_shape<SI>(0.6 + 0.8 * u01(rng), 2.0 + 2.0 * u01(rng));
+    const SJ sj = make_shape<SJ>(0.6 + 0.8 * u01(rng), 2.0 + 2.0 * u01(rng));
+    Vector6d q;
+    const double reach = si.bounding_radius() + sj.bounding_radius();
+    const double angle = 2.0 * pi * u01(rng), dist = reach * u01(rng);
+    q << 0.3, -0.2, pi * (2.0 * u01(rng) - 1.0), 0.3 + dist * std::cos(angle),
+        -0.2 + dist * std::sin(angle), pi * (2.0 * u01(rng) - 1.0);
+    ContactGeometry g;
+    const Vector6d G = code_force(law, si, sj, q, &g);
+    const double delta = -g.signed_distance;
+    const double b_min = std::min(si.width(), sj.width());
+    // Shallow contacts (deep crossed ones have several common normals), away from the
+    // parallel-flank blend of spherocylinders.
+    if (!(delta > 1e-3 * b_min && delta < 0.05 * b_min)) continue;
+    if constexpr (!SI::has_smooth_support && !SJ::has_smooth_support) {
+      if (std::abs(std::sin(q[5] - q[2])) < 0.05) continue;
+    }
+    const Pose pi_{Vec2{q[0], q[1]}, q[2]}, pj{Vec2{q[3], q[4]}, q[5]};
+    const OverlapDerivatives d = overlap_derivatives(si, pi_, sj, pj, g);
+    const int ri = regime(si, g.normal, q[2]), rj = regime(sj, g.normal, q[5]);
+    const double eps = 1e-6;
+    Matrix6d fd;
+    bool same_regime = true;
+    for (int k = 0; k < 6; ++k) {
+      Vector6d qp = q, qm = q;
+      qp[k] += eps;
+      qm[k] -= eps;
+      ContactGeometry gp, gm;
+      const Vector6d Gp = code_force(law, si, sj, qp, &gp), Gm = code_force(law, si, sj, qm, &gm);
+      same_regime = same_regime && regime(si, gp.normal, qp[2]) == ri &&
+                    regime(si, gm.normal, qm[2]) == ri && regime(sj, gp.normal, qp[5]) == rj &&
+                    regime(sj, gm.normal, qm[5]) == rj;
+      fd.col(k) = -(Gp - Gm) / (2.0 * eps);
+    }
+    if (!same_regime) continue;
+    ++checked;
+    (ri == 1 || rj == 1) ? ++locked : ++free_normal;
+    const Vector6d G_analytic = contact_generalized_force(law, delta, d);
+    const double fscale = law.force(delta);
+    for (int k = 0; k < 6; ++k)
+      EXPECT_NEAR(G_analytic[k], G[k], 1e-8 * fscale)
+          << "generalized force entry " << k << ", trial " << trial;
+    const Matrix6d K = contact_stiffness(law, delta, d);
+    const double kscale = K.cwiseAbs().maxCoeff();
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c)
+        EXPECT_NEAR(K(r, c), fd(r, c), 1e-5 * kscale)
+            << "stiffness entry (" << r << ", " << c << "), trial " << trial
+            << (ri == 1 || rj == 1 ? " (flank)" : " (free normal)");
+    EXPECT_LT((K - K.transpose()).cwiseAbs().maxCoeff(), 1e-12 * kscale) << "K is a Hessian";
+  }
+  EXPECT_GE(checked, 30) << "too few contacts sampled";
+  if constexpr (!SI::has_smooth_support || !SJ::has_smooth_support) {
+    EXPECT_GE(locked, 3) << "no flank contact sampled";
+    EXPECT_GE(free_normal, 3) << "no cap contact sampled";
+  }
+}
+
+TEST(PairStiffness, DiscPairMatchesTheClosedForm) {
+  // U = k delta^2 / 2, delta = R - |r|: K_rr = k n n^T - k delta (I - n n^T) / |r| on c_j.
+  const Hookean law({2.0});
+  const Disc a(1.0), b(1.4);
+  const Pose pa{Vec2{0.0, 0.0}, 0.0}, pb{Vec2{0.9, 0.6}, 0.0};
+  const ContactGeometry g = contact(a, pa, b, pb);
+  const double d = std::hypot(0.9, 0.6), delta = 1.2 - d;
+  const Vec2 n{0.9 / d, 0.6 / d};
+  const Matrix6d K = contact_stiffness(law, delta, overlap_derivatives(a, pa, b, pb, g));
+  const Eigen::Matrix2d P = Eigen::Matrix2d::Identity() - n * n.transpose();
+  const Eigen::Matrix2d expect = 2.0 * n * n.transpose() - 2.0 * delta / d * P;
+  EXPECT_LT((K.block<2, 2>(3, 3) - expect).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_LT((K.block<2, 2>(0, 3) + expect).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_EQ(K.col(2).cwiseAbs().maxCoeff(), 0.0) << "a disc has no orientation";
+}
+
+// ---- a packing between walls
+// ---------------------------------------------------------------------
+
+using Walls = RoughWalls<Ellipse>;
+using System = OverdampedSystem<Ellipse, Hookean, StokesDrag, Walls>;
+
+/// 24 ellipses compressed at P = 5 with soft contacts (k = 100): many contacts, wall ones too.
+struct Packing {
+  System sys;
+  state_type x;
+};
+const Packing& packed() {
+  static const Packing p = [] {
+    auto sim = testing::walled_scene<Ellipse, Ellipse, Dopri5>(
+        24, 3.0, 0.4, 5, {Control::pressure, 0.0, 5.0, 0.0},
+        {.dt = 1e-3, .abs_tol = 1e-6, .rel_tol = 0}, 100.0);
+    sim.advance_to(20.0);
+    Packing out{sim.system(), sim.state()};
+    out.sys.force_rebuild(out.x);
+    return out;
+  }();
+  return p;
+}
+System packing() { return packed().sys; }
+const state_type& packing_state() { return packed().x; }
+
+/// The generalized contact force on every state entry: (F_x, F_y, T) per particle, then the
+/// contact force of the particles on the top wall (x_top, H).
+Eigen::VectorXd generalized_forces(System& sys, const state_type& x) {
+  state_type v(x.size());
+  sys.evaluate(x, v, 0.0);
+  const auto& cf = sys.contact_forces();
+  const std::int32_t n = sys.particle_count();
+  Eigen::VectorXd G(static_cast<Eigen::Index>(x.size()));
+  for (std::int32_t i = 0; i < n; ++i)
+    G.segment<3>(3 * i) << cf.fx()[i], cf.fy()[i], cf.torque()[i];
+  G[3 * n] = sys.last_evaluation().force_top.x();
+  G[3 * n + 1] = sys.last_evaluation().force_top.y();
+  return G;
+}
+
+TEST(SystemStiffness, AssembledStiffnessIsMinusTheDerivativeOfTheForcesIncludingTheWalls) {
+  System sys = packing();
+  const state_type& x = packing_state();
+  std::vector<PairStiffness> pairs;
+  sys.contact_stiffness(x, true, pairs);
+  const std::int32_t n = sys.particle_count();
+  int top = 0, bottom = 0;
+  const Eigen::Index m = static_cast<Eigen::Index>(x.size());
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(m, m);
+  for (const auto& p : pairs) {
+    if (p.j >= n) (p.dof[3] >= 0 ? top : bottom)++;
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 6; ++b)
+        if (p.dof[a] >= 0 && p.dof[b] >= 0) K(p.dof[a], p.dof[b]) += p.K(a, b);
+  }
+  ASSERT_GT(static_cast<int>(pairs.size()), 2 * n) << "the packing has too few contacts";
+  ASSERT_GT(top, 0) << "no contact with the top wall";
+  ASSERT_GT(bottom, 0) << "no contact with the bottom wall";
+  const double eps = 1e-7;
+  Eigen::MatrixXd fd(m, m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    state_type xp = x, xm = x;
+    xp[k] += eps;
+    xm[k] -= eps;
+    fd.col(k) = -(generalized_forces(sys, xp) - generalized_forces(sys, xm)) / (2.0 * eps);
+  }
+  const double scale = K.cwiseAbs().maxCoeff();
+  for (Eigen::Index r = 0; r < m; ++r)
+    for (Eigen::Index c = 0; c < m; ++c)
+      ASSERT_NEAR(K(r, c), fd(r, c), 1e-5 * scale) << "entry (" << r << ", " << c << ")";
+}
+
+// ---- the backward Euler Jacobian
+// -----------------------------------------------------------------
+
+/// E(z) = D(z) [(z - z^n)/h - v(z)] on the free entries (force form of the step).
+Eigen::VectorXd step_residual(System& sys, const state_type& z, const state_type& zn, double h,
+                              const WallCoupling& wc) {
+  state_type v(z.size());
+  sys.evaluate(z, v, 0.0);
+  const double g = sys.last_evaluation().shear_rate;
+  const std::int32_t n = sys.particle_count();
+  Eigen::VectorXd E = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(z.size()));
+  for (std::int32_t i = 0; i < n; ++i) {
+    Eigen::Vector3d r;
+    for (int a = 0; a < 3; ++a) r[a] = (z[3 * i + a] - zn[3 * i + a]) / h - v[3 * i + a];
+    E.segment<3>(3 * i) = sys.drag_terms(i, z, g).D * r;
+  }
+  if (wc.x_top_free()) E[3 * n] = wc.zeta_x * ((z[3 * n] - zn[3 * n]) / h - v[3 * n]);
+  if (wc.height_free())
+    E[3 * n + 1] = wc.zeta_H * ((z[3 * n + 1] - zn[3 * n + 1]) / h - v[3 * n + 1]);
+  return E;
+}
+
+void expect_jacobian_matches(Control control) {
+  System sys = packing();
+  sys.set_driving({control, 0.05, 5.0, 0.3});
+  const state_type& z = packing_state();
+  const std::int32_t n = sys.particle_count();
+  const WallCoupling wc = sys.wall_coupling(z);
+  const double h = 0.05;
+  // A start state off the solution (so that the residual, and with it dD/dtheta, is not zero).
+  state_type zn = z;
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  for (auto& v : zn) v += noise(rng);
+  zn[3 * n + 1] = z[3 * n + 1];
+  state_type v(z.size());
+  sys.evaluate(z, v, 0.0);
+  const double g = sys.last_evaluation().shear_rate;
+  BackwardEulerMatrix M;
+  M.assemble(sys, z, h, g, true, wc);
+  const Eigen::Index m = static_cast<Eigen::Index>(z.size());
+  Eigen::MatrixXd J = M.dense_symmetric();
+  J += M.low_rank_u() * M.low_rank_k().transpose();
+  for (std::int32_t i = 0; i < n; ++i) {
+    const DragTerms d = sys.drag_terms(i, z, g);
+    Eigen::Vector3d dq_h;
+    for (int a = 0; a < 3; ++a) dq_h[a] = (z[3 * i + a] - zn[3 * i + a]) / h;
+    J.block<3, 3>(3 * i, 3 * i) += drag_block(d, dq_h, h) - d.D / h;
+  }
+  const auto& free = M.free();
+  const double eps = 1e-7;
+  const double scale = J.cwiseAbs().maxCoeff();
+  for (Eigen::Index k = 0; k < m; ++k) {
+    if (!free[k]) continue;
+    state_type zp = z, zm = z;
+    zp[k] += eps;
+    zm[k] -= eps;
+    const Eigen::VectorXd col =
+        (step_residual(sys, zp, zn, h, wc) - step_residual(sys, zm, zn, h, wc)) / (2.0 * eps);
+    for (Eigen::Index r = 0; r < m; ++r) {
+      if (!free[r]) continue;
+      ASSERT_NEAR(J(r, k), col[r], 1e-6 * scale)
+          << "entry (" << r << ", " << k << "), control " << to_string(control);
+    }
+  }
+  if (control == Control::stress) {
+    EXPECT_GT(M.low_rank_u().cwiseAbs().maxCoeff(), 0.0) << "stress control couples the wall";
+  } else {
+    EXPECT_EQ(M.low_rank_u().cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
+TEST(BackwardEulerJacobian, StressControlMatchesCentralDifferencesWithTheRankOneWallCoupling) {
+  expect_jacobian_matches(Control::stress);
+}
+TEST(BackwardEulerJacobian, RateControlMatchesCentralDifferences) {
+  expect_jacobian_matches(Control::rate);
+}
+TEST(BackwardEulerJacobian, PressureControlMatchesCentralDifferences) {
+  expect_jacobian_matches(Control::pressure);
+}
+
+TEST(BackwardEulerJacobian, SymmetricPartIsPositiveDefiniteWithoutTheGeometricStiffness) {
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  const state_type& z = packing_state();
+  BackwardEulerMatrix M;
+  const WallCoupling wc = sys.wall_coupling(z);
+  M.assemble(sys, z, 1e3, 0.0, false, wc);  // a huge step: A ~ K, which is only PSD
+  const Eigen::MatrixXd A = M.dense_symmetric();
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+  EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
+}
+
+}  // namespace
+}  // namespace shearjam
