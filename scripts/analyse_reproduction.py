@@ -14,7 +14,6 @@ Writes to OUT_DIR:
                      stress-controlled phase, the verdicts and the reversal observables
   points.csv         one row per (alpha, J): means with standard errors over the realizations
   jamming.csv        per alpha: phi_c and Z_c from fits of phi(J) and Z(J) (see fit_jamming)
-  claims.csv         the paper's claims, measured (alpha = 3)
   fig1-5_alpha3.png  strain, orientation, S2, P/<P>, Z against <gammadot> t, one column per J
   fig1d_inset.png    strain after the second reversal of the arrested realizations
   figS1_alpha.png    alpha = 1, 2.04, 3 at their densest J

@@ -5,7 +5,7 @@
 namespace shearjam::app {
 void register_other_variants(std::vector<Variant>& out) {
   add_variants<Spherocylinder, Spherocylinder, Euler, CappedEuler, Dopri5>(out);
-  add_variants<Disc, Ellipse, Euler, CappedEuler, Dopri5>(out);
-  add_variants<Ellipse, Disc, Euler, CappedEuler, Dopri5>(out);
+  add_variants<Disc, Ellipse, Euler, CappedEuler, Dopri5, ImplicitEuler>(out);
+  add_variants<Ellipse, Disc, Euler, CappedEuler, Dopri5, ImplicitEuler>(out);
 }
 }  // namespace shearjam::app

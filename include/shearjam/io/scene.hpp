@@ -83,12 +83,13 @@ struct Scene {
   std::string resolved_wall_shape() const { return wall_shape == "same" ? shape : wall_shape; }
   /// integrator = auto (docs/implicit.md): implicit Euler where it was measured faster than
   /// explicit Euler at 0.2 t_c with the same observables (drag only, k / P >= 1e3), for the
-  /// variants that have it (discs or ellipses between walls of their own shape); explicit Euler
-  /// (the default) otherwise.
+  /// variants that have it (discs or ellipses between walls of discs or ellipses); explicit
+  /// Euler (the default) otherwise.
   std::string resolved_integrator() const {
     if (integrator != "auto") return integrator;
-    const bool has_implicit = hydrodynamics == "drag" && (shape == "disc" || shape == "ellipse") &&
-                              resolved_wall_shape() == shape;
+    auto disc_or_ellipse = [](const std::string& s) { return s == "disc" || s == "ellipse"; };
+    const bool has_implicit = hydrodynamics == "drag" && disc_or_ellipse(shape) &&
+                              disc_or_ellipse(resolved_wall_shape());
     return has_implicit && stiffness >= 1e3 ? "implicit_euler" : "euler";
   }
   double resolved_wall_aspect_ratio() const {
