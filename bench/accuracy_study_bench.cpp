@@ -17,8 +17,17 @@
 //                     and the strain at arrest after the reversal (0: still flowing);
 //   cost              CPU time (std::clock, this process only) and right-hand-side evaluations.
 //
-//   accuracy_study_bench integrators OUT.csv [particles seeds strain_fwd strain_rev rate]
-//   accuracy_study_bench stiffness   OUT.csv [particles seeds strain_fwd strain_rev rate]
+//   accuracy_study_bench integrators OUT.csv [particles seeds strain_fwd strain_rev rate] [opts]
+//   accuracy_study_bench stiffness   OUT.csv [particles seeds strain_fwd strain_rev rate] [opts]
+// Options (anywhere after the study name):
+//   --only=LIST        run only these cases of the study (the reference always runs first, for
+//                      the trajectory error): comma-separated integrator names, or name:value
+//                      for one setting (runge_kutta_dopri5:1e-4,runge_kutta_dopri5_dense)
+//   --phi=X            target packing fraction of the preparation (default 0.84)
+//   --sigma-scale=X,.. forward sigma = X times the prepared state's (default 1); a list runs every
+//                      case once per value, from the same prepared state
+//   --arrest-window=W  the protocol's arrest window in strain (default 1)
+//   --reference=N:V    the reference case (default runge_kutta_dopri5:1e-8)
 // Rows are CSV; scripts/plot_accuracy.py turns them into docs/accuracy.md's table and figure.
 #include <algorithm>
 #include <atomic>
@@ -67,6 +76,8 @@ struct StudyScene {
   double strain_rev = 1.5;
   double short_strain = 0.01;  // trajectory window
   double output_every = 0.02;
+  std::vector<double> sigma_scales{1.0};  // forward sigma / the prepared state's, one run each
+  double arrest_window = 1.0;             // strain (the protocol's)
 };
 
 /// A prepared packing: everything a case needs to start from the same state.
@@ -104,6 +115,7 @@ sj::ProtocolSettings protocol(const StudyScene& sc) {
   ps.reversals = 1;
   ps.output_every = sc.output_every;
   ps.snapshot_every = 0.0;
+  ps.arrest_window = sc.arrest_window;
   return ps;
 }
 
@@ -202,6 +214,7 @@ struct Outcome {
   sj::RealizationSummary summary;
   double se_rate = 0, se_P = 0, se_Z = 0, se_S2 = 0;  // block standard errors
   double max_overlap = 0.0;                           // forward phase, / <b>
+  double sigma = 0.0;                                 // the forward sigma
 };
 
 template <class I>
@@ -265,6 +278,7 @@ Outcome run_protocol(const Prepared& p, const StudyScene& sc, const Case& c) {
     out.error = e.what();
   }
   out.cpu = cpu_seconds() - c0;
+  out.sigma = p.progress.sigma;
   out.evaluations = sim.system().last_evaluation().evaluations;
   out.steps = sim.steps();
   out.se_rate = block_mean(rate).second;
@@ -316,7 +330,7 @@ std::vector<Case> integrator_cases() {
 void header(std::ostream& out) {
   out << "study,seed,stiffness,integrator,knob,value,ok,traj_cpu,traj_evals,traj_err_r,"
          "traj_err_theta,cpu,evals,steps,mean_rate,se_rate,mean_P,se_P,mean_Z,se_Z,mean_S2,"
-         "se_S2,arrested,arrest_strain,max_overlap,error\n";
+         "se_S2,arrested,arrest_strain,max_overlap,error,sigma,verdict\n";
 }
 
 void row(std::ostream& out, const std::string& study, unsigned seed, double k, const Case& c,
@@ -330,21 +344,78 @@ void row(std::ostream& out, const std::string& study, unsigned seed, double k, c
       << "," << o.summary.mean_rate << "," << o.se_rate << "," << o.summary.mean_pressure << ","
       << o.se_P << "," << o.summary.mean_Z << "," << o.se_Z << "," << o.summary.mean_S2 << ","
       << o.se_S2 << "," << (o.summary.arrested ? 1 : 0) << "," << o.summary.arrest_strain << ","
-      << o.max_overlap << "," << e << "\n";
+      << o.max_overlap << "," << e << "," << o.sigma << "," << o.summary.verdict << "\n";
   out.flush();
 }
 
 }  // namespace
 
+/// Whether case c is selected by --only (empty: every case).
+bool selected(const std::vector<std::string>& only, const Case& c) {
+  if (only.empty()) return true;
+  for (const std::string& o : only) {
+    const auto colon = o.find(':');
+    if (o.substr(0, colon) != c.integrator) continue;
+    if (colon == std::string::npos) return true;
+    if (std::abs(std::stod(o.substr(colon + 1)) - c.value) <= 1e-9 * std::abs(c.value)) return true;
+  }
+  return false;
+}
+
 int main(int argc, char** argv) {
+  StudyScene sc;
+  std::vector<std::string> only;
+  Case reference{"runge_kutta_dopri5", "tol/<b>", 1e-8};
+  {  // options first, then the positional arguments
+    std::vector<char*> rest;
+    for (int a = 0; a < argc; ++a) {
+      const std::string arg = argv[a];
+      auto value = [&](const char* key) -> const char* {
+        const std::string k = key;
+        return arg.rfind(k, 0) == 0 ? argv[a] + k.size() : nullptr;
+      };
+      if (const char* v = value("--only=")) {
+        std::stringstream list(v);
+        for (std::string item; std::getline(list, item, ',');)
+          if (!item.empty()) only.push_back(item);
+      } else if (const char* v2 = value("--phi=")) {
+        sc.phi = std::stod(v2);
+      } else if (const char* v3 = value("--sigma-scale=")) {
+        sc.sigma_scales.clear();
+        std::stringstream list(v3);
+        for (std::string item; std::getline(list, item, ',');)
+          if (!item.empty()) sc.sigma_scales.push_back(std::stod(item));
+      } else if (const char* v4 = value("--arrest-window=")) {
+        sc.arrest_window = std::stod(v4);
+      } else if (const char* v5 = value("--reference=")) {
+        const std::string r = v5;
+        const auto colon = r.find(':');
+        if (colon == std::string::npos) {
+          std::cerr << "--reference needs name:value\n";
+          return 2;
+        }
+        reference.integrator = r.substr(0, colon);
+        reference.value = std::stod(r.substr(colon + 1));
+        for (const Case& c : integrator_cases())
+          if (c.integrator == reference.integrator) reference.knob = c.knob;
+      } else if (arg.rfind("--", 0) == 0) {
+        std::cerr << "unknown option " << arg << "\n";
+        return 2;
+      } else {
+        rest.push_back(argv[a]);
+      }
+    }
+    argc = static_cast<int>(rest.size());
+    for (int a = 0; a < argc; ++a) argv[a] = rest[a];
+  }
   if (argc < 3) {
     std::cerr << "usage: " << argv[0]
               << " integrators|stiffness OUT.csv [particles seeds strain_fwd strain_rev "
-                 "shear_rate]\n";
+                 "shear_rate] [--only=LIST] [--phi=X] [--sigma-scale=X,...] [--arrest-window=W] "
+                 "[--reference=N:V]\n";
     return 2;
   }
   const std::string study = argv[1];
-  StudyScene sc;
   int seeds = 2;
   if (argc > 3) sc.particles = std::stoi(argv[3]);
   if (argc > 4) seeds = std::stoi(argv[4]);
@@ -354,40 +425,47 @@ int main(int argc, char** argv) {
   std::ofstream out(argv[2]);
   out.precision(10);
   header(out);
-  const Case reference{"runge_kutta_dopri5", "tol/<b>", 1e-8};
   std::vector<double> stiffnesses = {1e3};
   if (study == "stiffness") stiffnesses = {1e2, 1e3, 1e4};
   for (int s = 0; s < seeds; ++s) {
     const unsigned seed = 1000 + static_cast<unsigned>(s);
     for (double k : stiffnesses) {
       sc.stiffness = k;
-      const Prepared p = prepare(sc, seed);
-      std::cerr << "seed " << seed << " k/P " << k << ": prepared in " << p.prep_cpu
-                << " s CPU, sigma " << p.progress.sigma << ", rate " << p.progress.reference_rate
-                << ", t_c " << p.t_contact << "\n";
-      std::vector<Case> cases;
-      if (study == "integrators") {
-        cases = integrator_cases();
-      } else {
-        // The app's default integrator at every stiffness: Euler at 0.2 t_c.
-        cases = {{"euler", "dt/t_c", 0.2}};
-      }
-      if (study == "integrators") cases.insert(cases.begin(), reference);
-      Trajectory ref_tr;
-      for (const Case& c : cases) {
-        Trajectory tr;
-        Outcome o;
-        dispatch(c.integrator, [&]<class I>() {
-          tr = run_short<I>(p, sc, c);
-          o = run_protocol<I>(p, sc, c);
-        });
-        if (&c == &cases.front()) ref_tr = tr;
-        const auto err = trajectory_error(p, tr.x, ref_tr.x);
-        row(out, study, seed, k, c, tr, err, o);
-        std::cerr << "  " << c.integrator << " " << c.knob << "=" << c.value << ": cpu "
-                  << tr.cpu + o.cpu << " s, traj err " << err.first << ", rate "
-                  << o.summary.mean_rate << ", Z " << o.summary.mean_Z << ", " << o.summary.verdict
-                  << (o.ok && tr.ok ? "" : " FAILED: " + o.error + tr.error) << "\n";
+      const Prepared prepared = prepare(sc, seed);
+      std::cerr << "seed " << seed << " k/P " << k << ": prepared in " << prepared.prep_cpu
+                << " s CPU, sigma " << prepared.progress.sigma << ", rate "
+                << prepared.progress.reference_rate << ", t_c " << prepared.t_contact << "\n";
+      for (double scale : sc.sigma_scales) {
+        Prepared p = prepared;
+        p.progress.sigma *= scale;
+        if (sc.sigma_scales.size() > 1 || scale != 1.0)
+          std::cerr << " sigma = " << scale << " x prepared = " << p.progress.sigma << "\n";
+        std::vector<Case> cases;
+        if (study == "integrators") {
+          for (const Case& c : integrator_cases())
+            if (selected(only, c)) cases.push_back(c);
+        } else {
+          // The app's default integrator at every stiffness: Euler at 0.2 t_c.
+          cases = {{"euler", "dt/t_c", 0.2}};
+        }
+        if (study == "integrators") cases.insert(cases.begin(), reference);
+        Trajectory ref_tr;
+        for (const Case& c : cases) {
+          Trajectory tr;
+          Outcome o;
+          dispatch(c.integrator, [&]<class I>() {
+            tr = run_short<I>(p, sc, c);
+            o = run_protocol<I>(p, sc, c);
+          });
+          if (&c == &cases.front()) ref_tr = tr;
+          const auto err = trajectory_error(p, tr.x, ref_tr.x);
+          row(out, study, seed, k, c, tr, err, o);
+          std::cerr << "  " << c.integrator << " " << c.knob << "=" << c.value << ": cpu "
+                    << tr.cpu + o.cpu << " s, traj err " << err.first << ", rate "
+                    << o.summary.mean_rate << ", Z " << o.summary.mean_Z << ", "
+                    << o.summary.verdict << (o.ok && tr.ok ? "" : " FAILED: " + o.error + tr.error)
+                    << "\n";
+        }
       }
     }
   }

@@ -1,12 +1,17 @@
 #!/usr/bin/python3
 """Accuracy against CPU time, from the CSV of bench/accuracy_study_bench.cpp.
 
-    /usr/bin/python3 scripts/plot_accuracy.py integrators.csv docs/accuracy.png > table.md
+    /usr/bin/python3 scripts/plot_accuracy.py integrators.csv [more.csv ...] docs/accuracy.png > table.md
 
 Draws two panels (trajectory error over the short window, and the relative error of <Z> over the
 forward phase, each against CPU time; one curve per integrator) and prints a Markdown table with,
 for every case, the errors of <gammadot>, <P>, <Z>, <S2> against the reference run (the first
 row) in units of their combined block-average standard error.
+
+Several CSVs (runs of the same study with --only, from the same prepared state) are read as one
+table: the reference is the first file's first row; the first row of each further file is its own
+run of the reference and is dropped after checking that it reproduced the first one (the bench is
+deterministic), so that rows from different runs share one reference.
 """
 import csv
 import math
@@ -19,9 +24,18 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def main():
-    rows = list(csv.DictReader(open(sys.argv[1])))
+    csvs, png = sys.argv[1:-1], sys.argv[-1]
+    rows = list(csv.DictReader(open(csvs[0])))
     ref = rows[0]
     f = lambda r, k: float(r[k])
+    for name in csvs[1:]:
+        more = list(csv.DictReader(open(name)))
+        own = more[0]
+        for k in ("integrator", "value", "mean_rate", "mean_P", "mean_Z", "mean_S2", "evals"):
+            if own[k] != ref[k]:
+                sys.exit(f"{name}: its reference row differs from {csvs[0]}'s in {k} "
+                         f"({own[k]} vs {ref[k]}): not the same prepared state")
+        rows += more[1:]
     obs = [("mean_rate", "se_rate", "<gammadot>"), ("mean_P", "se_P", "<P>"),
            ("mean_Z", "se_Z", "<Z>"), ("mean_S2", "se_S2", "<S2>")]
     print("| integrator | setting | CPU s | traj. err /<b> | " +
@@ -63,7 +77,7 @@ def main():
     axes[1].legend(fontsize=7)
     fig.suptitle("100 ellipses alpha = 3, phi = 0.84, k/P = 1e3, constant sigma + reversal")
     fig.tight_layout()
-    fig.savefig(sys.argv[2], dpi=110)
+    fig.savefig(png, dpi=110)
 
 
 if __name__ == "__main__":

@@ -2,8 +2,9 @@
 // Lubrication (SI "Effect of lubrication forces"): the pair law (zero at overlap, continuous at the
 // cutoff, the paper's coefficients near contact, dissipative), the pair forces in the Newtonian
 // host (equal and opposite, with torques), the analytic squeeze trajectory of two discs under a
-// constant force, no tunnelling and no NaN as the gap closes, and a dense lubricated packing
-// through a stress reversal.
+// constant force, no tunnelling and no NaN as the gap closes, the squeeze force down to zero gap
+// and a contact opening and closing repeatedly on the analytic cycle (hard cases, issue 6), and a
+// dense lubricated packing through a stress reversal.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -342,6 +343,131 @@ TEST(SqueezeTrajectory, HeavyParticlesOvershootOnlyAsTheReferenceDoes) {
   const double overlap = ref.F / 1e3;
   EXPECT_LT(min_fine, -1.5 * overlap);  // the reference does overshoot
   EXPECT_NEAR(min_coarse, min_fine, 0.05 * overlap);
+}
+
+// ---- hard cases: the gap closing to zero, contact opening and closing ---------------------------
+
+TEST(LubricationHardCases, SqueezeForceOfApproachingDiscsFollowsTheLawDownToZeroGapAndStaysFinite) {
+  // Two discs (d = 1, rho = 0.5 each, kappa^-1 = 0.5) approaching at v each, gap h: the
+  // lubrication force on 0 is -R_n(h) 2v along x with R_n = (3 pi / 8) eta kappa^-1
+  // [1/(h + delta) - 1/(h_c + delta)], finite at h = 0 because of the roughness; at overlap the
+  // contact (k delta) replaces it (the paper's rule).
+  const std::vector<Disc> shapes{Disc{1.0}, Disc{1.0}};
+  auto sys = free_system<Disc>(shapes, 1.0, Driving{Control::rate, 0.0, 0.0, 0.0});
+  const double v = 0.7, k = 1e3;
+  auto lubrication_on_0 = [&](double h) {
+    state_type x{-0.5 - 0.5 * h, 0.0, 0.0, 0.5 + 0.5 * h, 0.0, 0.0, v, 0.0, 0.0, -v, 0.0, 0.0};
+    sys.force_rebuild(x);
+    state_type dxdt;
+    sys.evaluate(x, dxdt, 0.0);
+    for (double r : dxdt) EXPECT_TRUE(std::isfinite(r)) << "h = " << h;
+    const auto& kd = sys.particles().hydro[0];
+    const Vec2 drag = StokesDrag::drag_force(kd, Vec2{v, 0.0}, Vec2{1.0, 0.0}, Vec2{0.0, 0.0});
+    EXPECT_NEAR(sys.total_fy()[0], 0.0, 1e-12) << "h = " << h;
+    return sys.total_fx()[0] - drag.x();
+  };
+  const double c = 3.0 * pi / 8.0 * eta * 0.5;
+  double previous = 0.0;
+  for (double h : {0.24, 0.2, 0.1, 0.03, 1e-2, 1e-3, 1e-6, 1e-12, 0.0}) {
+    const double expected = -c * (1.0 / (h + delta) - 1.0 / (cutoff + delta)) * 2.0 * v;
+    const double f = lubrication_on_0(h);
+    EXPECT_NEAR(f, expected, 1e-9 * std::abs(expected)) << "h = " << h;
+    EXPECT_LT(f, previous) << "the resistance must grow as the gap closes, h = " << h;
+    previous = f;
+  }
+  // the limit at contact is finite: (3 pi / 8) eta kappa^-1 (1/delta - 1/(h_c + delta)) 2 v
+  EXPECT_NEAR(lubrication_on_0(0.0), -c * (1.0 / delta - 1.0 / (cutoff + delta)) * 2.0 * v, 1e-9);
+  // continuous from above at h = 0: the change over 1e-9 of gap is the law's slope times 1e-9
+  EXPECT_NEAR(lubrication_on_0(1e-9) - lubrication_on_0(0.0), c * 2.0 * v * 1e-9 / (delta * delta),
+              1e-3 * c * 2.0 * v * 1e-9 / (delta * delta));
+  // overlapping: no lubrication, only the contact spring pushing 0 back (-x)
+  const double overlap = 1e-6;
+  EXPECT_NEAR(lubrication_on_0(-overlap), -k * overlap, 1e-9 * k * overlap);
+  EXPECT_TRUE(sys.lubrication_links().empty());
+}
+
+/// Overdamped lubricated opening and closing of two discs pushed together (-F) and pulled apart
+/// (+F) by external forces, piecewise analytic in the gap h (drag zeta each, contact k, squeeze
+/// mode only by symmetry; c = (3 pi / 8) eta kappa^-1, kappa^-1 = d / 2):
+///   h > h_c:        dh/dt = +-2F / zeta
+///   0 <= h < h_c:   dh/dt = +-2F / (zeta + 2 R_n(h))
+///   h < 0:          dh/dt = 2(+-F - k h) / zeta
+struct OscillationReference {
+  double d = 1.0, F = 0.5, k = 1e3;
+  double zeta() const { return 3.0 * pi * eta * d; }
+  double c() const { return 3.0 * pi / 8.0 * eta * 0.5 * d; }
+  /// Time for the gap to move (either way) between a and b inside [0, h_c] under the force F.
+  double lubricated_time(double a, double b) const {
+    const double lo = std::min(a, b), hi = std::max(a, b);
+    return (zeta() * (hi - lo) +
+            2.0 * c() * (std::log((hi + delta) / (lo + delta)) - (hi - lo) / (cutoff + delta))) /
+           (2.0 * F);
+  }
+  /// Time to close from gap g > 0 to contact under -F.
+  double closing_time(double g) const {
+    const double free = g > cutoff ? (g - cutoff) * zeta() / (2.0 * F) : 0.0;
+    return free + lubricated_time(std::min(g, cutoff), 0.0);
+  }
+  /// Gap after pulling for a time T from the contact equilibrium overlap F / k.
+  double gap_after_pull(double T) const {
+    const double t_spring = zeta() / (2.0 * k) * std::log(2.0);  // from -F/k to 0
+    const double t_lub = lubricated_time(0.0, cutoff);
+    return cutoff + 2.0 * F / zeta() * (T - t_spring - t_lub);  // valid when T > t_spring + t_lub
+  }
+};
+
+TEST(LubricationHardCases, ContactOpensAndClosesRepeatedlyOnTheAnalyticCycleWithoutNaN) {
+  // Push (-F) for 8 time units: the gap closes through the lubricated range, contact takes over
+  // and the pair settles at the overlap F / k; pull (+F) for 6: it opens past the cutoff. Four
+  // cycles, overdamped limit and a small Stokes-number-like density; both must follow the
+  // analytic cycle (first-order stepping at dt = 1e-3; the inertial lag at density 0.05 is
+  // m / zeta = 4e-3 in time, 6e-5 in the gap).
+  const OscillationReference ref;
+  const double T_push = 8.0, T_pull = 6.0;
+  const double h_open = ref.gap_after_pull(T_pull);
+  ASSERT_GT(h_open, cutoff);
+  const double t_close = ref.closing_time(h_open);
+  ASSERT_LT(t_close + 10.0 * ref.zeta() / (2.0 * ref.k), T_push);
+  for (double density : {0.0, 0.05}) {
+    SqueezeReference start;
+    start.F = ref.F;
+    start.h0 = h_open;
+    auto sim = squeezed_pair(start, density, 1e-3, 1.0, ref.k);
+    double t = 0.0;
+    for (int cycle = 0; cycle < 4; ++cycle) {
+      // push
+      sim.system().set_external_force(0, Vec2{ref.F, 0.0});
+      sim.system().set_external_force(1, Vec2{-ref.F, 0.0});
+      sim.stepping().reset();
+      double touched = -1.0;
+      const double t0 = t;
+      for (int k = 1; k <= 800; ++k) {
+        sim.advance_to(t0 + 0.01 * k);
+        for (double v : sim.state()) ASSERT_TRUE(std::isfinite(v)) << "t = " << sim.time();
+        if (touched < 0.0 && gap_of(sim) <= 0.0) touched = sim.time() - t0;
+      }
+      t = t0 + T_push;
+      if (cycle > 0) {  // the first push starts at rest, later ones from the pulled state
+        // sampled every 0.01: two samples of slack
+        EXPECT_NEAR(touched, t_close, 0.02) << "density " << density << " cycle " << cycle;
+      }
+      EXPECT_NEAR(gap_of(sim), -ref.F / ref.k, 1e-3 * ref.F / ref.k)
+          << "density " << density << " cycle " << cycle << ": contact did not take over";
+      // pull
+      sim.system().set_external_force(0, Vec2{-ref.F, 0.0});
+      sim.system().set_external_force(1, Vec2{ref.F, 0.0});
+      sim.stepping().reset();
+      sim.advance_to(t + T_pull);
+      t += T_pull;
+      for (double v : sim.state()) ASSERT_TRUE(std::isfinite(v));
+      EXPECT_NEAR(gap_of(sim), h_open, 2e-4 * h_open)
+          << "density " << density << " cycle " << cycle;
+      EXPECT_NEAR(sim.state()[1], 0.0, 1e-12) << "a head-on pair must not move sideways";
+    }
+    // fixed steps of 1e-3: no stalled or shrinking stepper
+    EXPECT_LE(sim.steps(), static_cast<long>(4 * (T_push + T_pull) / 1e-3 * 1.01 + 8 * 801))
+        << "density " << density;
+  }
 }
 
 // ---- a dense lubricated packing under stress control -------------------------------------------

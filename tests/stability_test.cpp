@@ -2,15 +2,19 @@
 // Hard cases that must stay stable (issue 6): extreme stiffness, degenerate and extreme aspect
 // ratios, near-parallel and tip-on-flank contacts, squeezed particles, a jammed packing under
 // stress control, a reversal exactly at an output time, sigma = 0, contacts across the periodic
-// seam, and a non-finite number caught where it appears. Each case runs to completion without
-// NaN and without a stalled adaptive stepper, and checks a physically sensible result.
-// Lubrication cases live with the lubrication tests.
+// seam (and a particle longer than the box rejected), and a non-finite number
+// caught where it appears. Each case runs to completion without NaN and without a stalled
+// adaptive stepper, and checks a physically sensible result. Lubrication cases (gap closing to
+// zero, contact opening and closing) live with the lubrication tests (LubricationHardCases).
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <policies/hydro/lubrication.hpp>
+#include <policies/integrator/semi_implicit_euler.hpp>
+#include <shearjam/newtonian_system.hpp>
 #include <shearjam/observables/observables.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <tuple>
@@ -39,25 +43,27 @@ void expect_finite_state(const Sim& sim) {
     ASSERT_TRUE(std::isfinite(sim.state()[k])) << "state entry " << k << " at t = " << sim.time();
 }
 
-/// A dense packing: n ellipses of aspect alpha compressed at P = 20 (k = 1e3) and relaxed at
-/// P = 1; then rebuilt with stiffness k (k / P) and relaxed again at P = 1. Cached per case.
+/// A dense packing: n ellipses of aspect alpha in a box of L / H = box_aspect (at placement)
+/// compressed at P = 20 (k = 1e3) and relaxed at P = 1; then rebuilt with stiffness k (k / P) and
+/// relaxed again at P = 1. Cached per case.
 struct Packed {
   Particles<Ellipse, StokesDrag> particles;
   Walls walls;
   state_type x;
   double t = 0.0;
 };
-const Packed& packed(int n, double alpha, unsigned seed) {
-  static std::map<std::tuple<int, double, unsigned>, Packed> cache;
-  auto it = cache.find({n, alpha, seed});
+const Packed& packed(int n, double alpha, unsigned seed, double box_aspect = 1.0) {
+  static std::map<std::tuple<int, double, unsigned, double>, Packed> cache;
+  auto it = cache.find({n, alpha, seed, box_aspect});
   if (it != cache.end()) return it->second;
   auto sim = walled_scene<Ellipse, Ellipse, Dopri5>(n, alpha, 0.4, seed, pressure(0.0, 20.0),
-                                                    {.dt = 1e-4, .abs_tol = 1e-5, .rel_tol = 0});
+                                                    {.dt = 1e-4, .abs_tol = 1e-5, .rel_tol = 0},
+                                                    1e3, box_aspect);
   sim.advance_to(10.0);
   sim.set_driving(pressure(0.0, 1.0));
   sim.advance_to(20.0);
   Packed p{sim.system().particles(), sim.system().boundary(), sim.state(), sim.time()};
-  return cache.emplace(std::tuple{n, alpha, seed}, std::move(p)).first->second;
+  return cache.emplace(std::tuple{n, alpha, seed, box_aspect}, std::move(p)).first->second;
 }
 
 template <class I>
@@ -73,8 +79,10 @@ template <class Integrator>
 std::pair<Observables, Observables> compress_then_shear(int n, double aspect, double k,
                                                         unsigned seed, double t_relax,
                                                         double t_shear, double sigma,
-                                                        IntegratorSettings is) {
-  auto sim = from_packed<Integrator>(packed(n, aspect, seed), k, pressure(0.0, 1.0), is);
+                                                        IntegratorSettings is,
+                                                        double box_aspect = 1.0) {
+  auto sim =
+      from_packed<Integrator>(packed(n, aspect, seed, box_aspect), k, pressure(0.0, 1.0), is);
   sim.advance_to(sim.time() + t_relax);
   expect_finite_state(sim);
   const Observables compressed = measure(sim, {});
@@ -146,8 +154,16 @@ class AspectRatio : public ::testing::TestWithParam<double> {};
 
 TEST_P(AspectRatio, CompressesAndShearsWithSensibleObservables) {
   const double alpha = GetParam();
-  const auto [c, s] = compress_then_shear<Dopri5>(alpha >= 10.0 ? 12 : 24, alpha, 1e3, 5, 5.0, 5.0,
-                                                  0.1, {.dt = 1e-4, .abs_tol = 1e-6, .rel_tol = 0});
+  // alpha = 10 with 12 particles needs a box of L / H = 4 at placement (L = 2.8). At L / H = 1
+  // (L = 1.38, particles up to 1.3 long) a pair touched through two periodic images at once; the
+  // nearest-image list saw only one contact, the force jumped whenever the nearer image flipped
+  // (|dx| crossing L / 2), Dormand-Prince rejected about half its steps, and its stages landed on
+  // deep overlaps that the common-normal solver resolved with its global safeguard (about 7 calls
+  // per evaluation at P = 1, 60-100 us per evaluation for 12 particles): past 80 s of CPU.
+  const bool slender = alpha >= 10.0;
+  const auto [c, s] =
+      compress_then_shear<Dopri5>(slender ? 12 : 24, alpha, 1e3, 5, 5.0, 5.0, 0.1,
+                                  {.dt = 1e-4, .abs_tol = 1e-6, .rel_tol = 0}, slender ? 4.0 : 1.0);
   EXPECT_GT(c.phi, 0.6) << "alpha = " << alpha;
   EXPECT_LT(c.phi, 1.0) << "alpha = " << alpha;
   EXPECT_LT(c.max_overlap, 0.1) << "alpha = " << alpha;
@@ -158,17 +174,11 @@ TEST_P(AspectRatio, CompressesAndShearsWithSensibleObservables) {
 }
 
 std::string aspect_name(const ::testing::TestParamInfo<double>& p) {
-  static const char* const names[] = {"ExactlyOne", "OnePlus1em9", "Five"};
+  static const char* const names[] = {"ExactlyOne", "OnePlus1em9", "Five", "Ten"};
   return names[p.index];
 }
-INSTANTIATE_TEST_SUITE_P(Stability, AspectRatio, ::testing::Values(1.0, 1.0 + 1e-9, 5.0),
+INSTANTIATE_TEST_SUITE_P(Stability, AspectRatio, ::testing::Values(1.0, 1.0 + 1e-9, 5.0, 10.0),
                          aspect_name);
-// DISABLED, open: alpha = 10 (12 particles, 5 + 5 time units) ran past 80 s of CPU without
-// finishing (alpha = 5 with 24 particles takes 4 s). Not yet diagnosed: the Dormand-Prince step
-// shrinking for thin ellipses (the rotational relaxation time zeta_Mr / (k R^2) falls with b / a)
-// or the common-normal solver slowing at alpha = 10. Run with --gtest_also_run_disabled_tests.
-std::string ten_name(const ::testing::TestParamInfo<double>&) { return "Ten"; }
-INSTANTIATE_TEST_SUITE_P(DISABLED_Slow, AspectRatio, ::testing::Values(10.0), ten_name);
 
 TEST(AspectRatio, DragAndJefferyRateAreContinuousAtAlphaOne) {
   // alpha = 1 and alpha = 1 + 1e-9 are the same particle to 1e-9: their drag constants and their
@@ -439,6 +449,27 @@ TEST(PeriodicBoundary, ContactsCrossingTheSeamDuringARunMatchTheSameRunShiftedBy
     EXPECT_NEAR(b.state()[3 * i + 1], a.state()[3 * i + 1], 1e-8) << "particle " << i;
     EXPECT_NEAR(b.state()[3 * i + 2], a.state()[3 * i + 2], 1e-8) << "particle " << i;
   }
+}
+
+TEST(PeriodicBoundary, AParticleLongerThanTheBoxIsRejected) {
+  // A flowing ellipse of length 2 (bounding radius 1) reaches its own periodic image when L < 2.
+  auto build = [](double L) {
+    Walls walls;
+    walls.box_length = L;
+    for (int k = 0; k < 4; ++k) {
+      walls.bottom.push_back({Ellipse(0.4, 0.2), (0.5 + k) * L / 4.0, 0.0, 0.0});
+      walls.top.push_back({Ellipse(0.4, 0.2), (0.5 + k) * L / 4.0, 0.0, 0.0});
+    }
+    StokesDrag hydro(StokesDrag::params{1.0});
+    Particles<Ellipse, StokesDrag> particles;
+    particles.add(Ellipse(2.0, 0.4), hydro);
+    state_type x0 = {0.5 * L, 1.5, 0.0, 0.0, 3.0};
+    EllipseSystem sys(std::move(particles), walls, Hookean({1e3}), hydro, EllipseSystem::params{},
+                      rate(0.1));
+    return EllipseSim<Euler>(std::move(sys), x0, {.dt = 1e-3});
+  };
+  EXPECT_NO_THROW(build(2.0 * (1.0 + 1e-9)));
+  EXPECT_THROW(build(2.0 * (1.0 - 1e-9)), std::invalid_argument);
 }
 
 // ---- non-finite numbers ----------------------------------------------------------------------

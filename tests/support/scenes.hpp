@@ -19,18 +19,20 @@ namespace shearjam::testing {
 template <class Shape, class WallShape, class Integrator>
 using WalledSimulation = Simulation<Shape, Hookean, StokesDrag, RoughWalls<WallShape>, Integrator>;
 
-/// A random placement of n particles between rough walls, ready to run.
+/// A random placement of n particles between rough walls (box L / H = box_aspect), ready to run.
 template <class Shape, class WallShape, class Integrator>
 WalledSimulation<Shape, WallShape, Integrator> walled_scene(int n, double aspect, double phi0,
                                                             unsigned seed, Driving driving,
                                                             IntegratorSettings settings,
-                                                            double k = 1e3) {
+                                                            double k = 1e3,
+                                                            double box_aspect = 1.0) {
   std::mt19937_64 rng(seed);
   PlacementSettings ps;
   ps.particles = n;
   ps.aspect_ratio = Shape::has_orientation ? aspect : 1.0;
   ps.wall_aspect_ratio = WallShape::has_orientation ? aspect : 1.0;
   ps.phi_initial = phi0;
+  ps.box_aspect = box_aspect;  // L / H
   auto placed = place_between_walls<Shape, WallShape>(ps, rng);
   StokesDrag hydro(StokesDrag::params{1.0});
   Particles<Shape, StokesDrag> particles;

@@ -17,12 +17,17 @@
 // The warm starts of pairs present in the previous list are carried over, so a rebuild does not
 // throw away the common-normal angles of persisting contacts. A rebuild allocates nothing once
 // the vectors have grown to their working size.
+//
+// Pairs use the nearest periodic image only: build() throws std::invalid_argument when a particle
+// reaches its own image (L < 2 R + margin).
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <shearjam/geometry/contact_geometry.hpp>
+#include <sstream>
+#include <stdexcept>
 #include <vector>
 
 namespace shearjam {
@@ -55,6 +60,7 @@ class NeighbourList {
       y_max = std::max(y_max, y[k]);
     }
     if (n == 0) y_min = y_max = 0.0;
+    check_self_images(radius, n_flowing, box_length, margin);
     const double cell = 2.0 * r_max + margin + skin;
     const int nx = std::max(1, static_cast<int>(std::floor(box_length / cell)));
     const int ny = std::max(1, static_cast<int>(std::floor((y_max - y_min) / cell)) + 1);
@@ -143,6 +149,22 @@ class NeighbourList {
     ref_y_ = y;
     ++builds_;
     ++generation_;
+  }
+
+  /// Pairs use the nearest periodic image only; a particle longer than the box would touch its
+  /// own image, which is never listed: rejected. (A pair can also overlap through two images when
+  /// L < 2 (R_i + R_j + margin); that is not rejected here, see docs/model.md.)
+  static void check_self_images(const std::vector<double>& radius, std::int32_t n_flowing,
+                                double box_length, double margin) {
+    for (std::int32_t k = 0; k < n_flowing; ++k) {
+      if (box_length >= 2.0 * radius[k] + margin) continue;
+      std::ostringstream s;
+      s.precision(6);
+      s << "periodic box too short: particle " << k
+        << " reaches its own periodic image (L = " << box_length
+        << " < 2 R + interaction margin = " << 2.0 * radius[k] + margin << ")";
+      throw std::invalid_argument(s.str());
+    }
   }
 
   /// Largest displacement of any body since the last build.
