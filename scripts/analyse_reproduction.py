@@ -146,14 +146,15 @@ def analyse_realization(run_dir):
 
 
 def fit_jamming(Js, phis, Zs):
-    """phi(J) = phi_c - c J^beta: beta = 0.5 fixed (linear in sqrt J), and beta free when there
-    are at least 4 points (least squares over beta on a grid). Z(J) likewise with beta = 0.5.
+    """phi(J) = phi_c - c J^beta: beta = 0.5 fixed (linear in sqrt J, at least 3 points), and beta
+    free when there are at least 4 points (least squares over beta on a grid). Z(J) likewise with beta = 0.5.
     Returns a dict; the standard errors are those of the linear least-squares fit."""
     x = np.sqrt(np.asarray(Js))
     out = {}
     for name, y in (("phi", np.asarray(phis)), ("Z", np.asarray(Zs))):
-        if len(x) < 2:
+        if len(x) < 3:  # two points fix a line exactly: no extrapolation worth reporting
             out[name + "_c"], out[name + "_c_se"] = float("nan"), float("nan")
+            out[name + "_slope"] = float("nan")
             continue
         A = np.vstack([np.ones_like(x), x]).T
         coef, res, *_ = np.linalg.lstsq(A, y, rcond=None)
