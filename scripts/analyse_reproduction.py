@@ -84,6 +84,8 @@ def analyse_realization(run_dir):
     variant = f"{shape} in {wall} walls"
     if scene.get("hydrodynamics", "drag") != "drag":
         variant += " + " + scene["hydrodynamics"]
+    if scene.get("integrator", "implicit_euler") not in ("implicit_euler", "auto"):
+        variant += f" ({scene['integrator']})"  # a check of the integrator: its own rows
     r = {"run": os.path.basename(run_dir), "variant": variant, "shape": shape, "alpha": alpha,
          "J": J,
          "particles": int(scene["particles"]), "seed": int(scene["seed"])}
@@ -302,7 +304,8 @@ def main(argv):
             row[name], row[name + "_se"] = m, se
         row["arrested_after"] = f"{sum(r['arrested'] for r in g)}/{len(g)}"
         row["arrested_before"] = f"{sum(r['arrested_before'] for r in g)}/{len(g)}"
-        row["min_S2_after"] = min((r["min_S2_after"] for r in g), default=float("nan"))
+        row["min_S2_after"] = min((r["min_S2_after"] for r in g if math.isfinite(r["min_S2_after"])),
+                                  default=float("nan"))
         arrested = [r for r in g if r["arrested"]]
         row["final_Z_arrested"] = mean_se([r["final_Z"] for r in arrested])[0]
         sec = [r for r in arrested if r["second_verdict"]]
