@@ -74,22 +74,6 @@ TEST(SteadyPreparation, KeepsTheImposedRateAndLocksHAfterTheLoadedStrain) {
   EXPECT_TRUE(H_constant) << "H moved after it was locked";
 }
 
-/// Protocol progress that starts in the reversed phase at sigma (after a fictitious forward
-/// phase at the given reference rate).
-template <class Sim>
-ProtocolProgress reversed_from_here(const Sim& sim, double sigma, double reference_rate) {
-  ProtocolProgress pr;
-  const std::int32_t n = sim.system().particle_count();
-  pr.phase = Phase::reversed;
-  pr.sigma = sigma;
-  pr.shear_rate = reference_rate;
-  pr.reference_rate = reference_rate;
-  pr.x_top_origin = sim.state()[3 * n];
-  pr.phase_start_time = sim.time();
-  pr.reversal_time = sim.time();
-  return pr;
-}
-
 std::vector<Phase> phases_of_rows(auto& sim, ProtocolSettings ps, ProtocolProgress pr,
                                   RealizationSummary& summary) {
   std::vector<Phase> phases;
@@ -109,7 +93,8 @@ TEST(SecondReversal, IsSkippedByARealizationThatFlowsAfterTheFirst) {
   ps.reversals = 2;
   ps.arrest_window = 0.1;
   RealizationSummary s;
-  const auto phases = phases_of_rows(sim, ps, reversed_from_here(sim, 0.05, 0.05), s);
+  const auto phases =
+      phases_of_rows(sim, ps, testing::progress_from_here(sim, Phase::reversed, 0.05, 0.05), s);
   ASSERT_FALSE(phases.empty());
   for (Phase ph : phases) EXPECT_EQ(ph, Phase::reversed);
   EXPECT_EQ(s.verdict, "flowing");
@@ -129,7 +114,8 @@ TEST(SecondReversal, IsTakenByARealizationThatArrestedAfterTheFirst) {
   ps.arrest_window = 0.5;
   ps.output_every = 0.02;
   RealizationSummary s;
-  const auto phases = phases_of_rows(sim, ps, reversed_from_here(sim, 1e-4, 1e-2), s);
+  const auto phases =
+      phases_of_rows(sim, ps, testing::progress_from_here(sim, Phase::reversed, 1e-4, 1e-2), s);
   ASSERT_FALSE(phases.empty());
   EXPECT_EQ(phases.front(), Phase::reversed);
   EXPECT_EQ(phases.back(), Phase::second_reversal);

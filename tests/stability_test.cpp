@@ -325,20 +325,6 @@ EllipseSim<I> jammed_packing(IntegratorSettings is) {
   return sim;
 }
 
-/// Protocol progress that skips preparation: start the forward phase here at sigma.
-template <class Sim>
-ProtocolProgress forward_from_here(const Sim& sim, double sigma, double reference_rate) {
-  ProtocolProgress pr;
-  const std::int32_t n = sim.system().particle_count();
-  pr.phase = Phase::forward;
-  pr.sigma = sigma;
-  pr.shear_rate = reference_rate;
-  pr.reference_rate = reference_rate;
-  pr.x_top_origin = sim.state()[3 * n];
-  pr.phase_start_time = sim.time();
-  return pr;
-}
-
 template <class I>
 void jammed_packing_reports_arrest(IntegratorSettings is) {
   auto sim = jammed_packing<I>(is);
@@ -347,7 +333,8 @@ void jammed_packing_reports_arrest(IntegratorSettings is) {
   ps.strain_before_reversal = 1.0;
   ps.output_every = 0.02;
   ps.arrest_window = 0.5;
-  ProtocolProgress pr = forward_from_here(sim, 1e-3, 1e-2);  // sigma far below yield
+  ProtocolProgress pr =
+      testing::progress_from_here(sim, Phase::forward, 1e-3, 1e-2);  // sigma far below yield
   std::atomic<bool> never{false};
   const RealizationSummary s = run_reversal_protocol(sim, ps, pr, ProtocolSink{}, never);
   EXPECT_EQ(s.verdict, "arrested before reversal");
@@ -387,7 +374,7 @@ TEST(Reversal, ReversalExactlyAtAnOutputTimeComesAfterExactlyTheScheduledRows) {
   ps.strain_before_reversal = 0.1;
   ps.strain_after_reversal = 0.06;
   ps.arrest_threshold = 0.0;  // never arrest: the rate is imposed
-  ProtocolProgress pr = forward_from_here(sim, 0.0, 0.1);
+  ProtocolProgress pr = testing::progress_from_here(sim, Phase::forward, 0.0, 0.1);
   int forward_rows = 0, reversed_rows = 0;
   std::vector<double> strains;
   ProtocolSink sink;
@@ -427,7 +414,7 @@ TEST(StressControl, ZeroSigmaOnAJammedPackingArrestsInTheProtocol) {
   ProtocolSettings ps;
   ps.strain_before_reversal = 1.0;
   ps.arrest_window = 0.5;
-  ProtocolProgress pr = forward_from_here(sim, 0.0, 1e-2);
+  ProtocolProgress pr = testing::progress_from_here(sim, Phase::forward, 0.0, 1e-2);
   std::atomic<bool> never{false};
   const RealizationSummary s = run_reversal_protocol(sim, ps, pr, ProtocolSink{}, never);
   EXPECT_EQ(s.verdict, "arrested before reversal");

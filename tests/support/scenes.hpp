@@ -12,6 +12,7 @@
 #include <policies/shape/ellipse.hpp>
 #include <random>
 #include <shearjam/protocol/placement.hpp>
+#include <shearjam/protocol/reversal_protocol.hpp>
 #include <shearjam/simulation.hpp>
 
 namespace shearjam::testing {
@@ -41,6 +42,25 @@ WalledSimulation<Shape, WallShape, Integrator> walled_scene(int n, double aspect
   System sys(std::move(particles), placed.walls, Hookean({k}), hydro, typename System::params{},
              driving);
   return WalledSimulation<Shape, WallShape, Integrator>(std::move(sys), placed.state, settings);
+}
+
+/// Protocol progress that skips the preparation: `phase` (forward or reversed) starts at the
+/// current state and time at stress sigma, with reference_rate as the forward phase's mean rate
+/// (the rate of the output rows and of the arrest window). A reversed phase counts its rescaled
+/// time from now.
+template <class Sim>
+ProtocolProgress progress_from_here(const Sim& sim, Phase phase, double sigma,
+                                    double reference_rate) {
+  ProtocolProgress pr;
+  const std::int32_t n = sim.system().particle_count();
+  pr.phase = phase;
+  pr.sigma = sigma;
+  pr.shear_rate = reference_rate;
+  pr.reference_rate = reference_rate;
+  pr.x_top_origin = sim.state()[3 * n];
+  pr.phase_start_time = sim.time();
+  if (phase != Phase::forward) pr.reversal_time = sim.time();
+  return pr;
 }
 
 }  // namespace shearjam::testing
