@@ -453,6 +453,36 @@ TYPED_TEST(ContactGeometryOracle, WarmStartedCallsMatchColdCallsAlongSlowTraject
   }
 }
 
+TYPED_TEST(ContactGeometryOracle, WarmStartsAtControlledDistancesFromTheOptimumMeetTheAccuracy) {
+  // The warm normal is the oracle's normal turned by 1e-6 ... 1e-2 rad (either way): the range
+  // where a single step is accepted without a second evaluation (CommonNormal::accept) and where
+  // it is not. Every answer must meet the oracle's tolerances and equal the cold call.
+  const double offsets[] = {1e-6, 3e-6, 1e-5, 3e-5, 1e-4, 3e-4, 1e-3, 1e-2};
+  int failures = 0;
+  for (int k = 0; k < 2000 && failures <= 10; ++k) {
+    const auto [c, o] = this->random_in_range(256);
+    if (!o.unique) continue;
+    const ContactGeometry gc = this->solve(c);
+    for (double offset : offsets) {
+      for (double sign : {1.0, -1.0}) {
+        WarmStart warm;
+        warm.store(unit(o.normal_angle + sign * offset));
+        const ContactGeometry gw = this->solve(c, &warm);
+        const bool same = std::abs(gw.signed_distance - gc.signed_distance) <= 1e-12 * c.lmax() &&
+                          angle_diff(angle_of(gw), angle_of(gc)) <= 1e-9 &&
+                          (gw.contact_point - gc.contact_point).norm() <= 1e-9 * c.lmax();
+        if (!same) {
+          std::printf("warm offset %g: warm s=%.17g angle=%.17g, cold s=%.17g angle=%.17g\n",
+                      sign * offset, gw.signed_distance, angle_of(gw), gc.signed_distance,
+                      angle_of(gc));
+        }
+        if (!(this->agrees(c, gw, o, "controlled warm start") && same)) ++failures;
+      }
+    }
+  }
+  EXPECT_EQ(failures, 0);
+}
+
 TYPED_TEST(ContactGeometryOracle, WarmStartFromABadAngleStillGivesTheRightAnswer) {
   int failures = 0;
   for (int k = 0; k < 3000; ++k) {
@@ -463,6 +493,42 @@ TYPED_TEST(ContactGeometryOracle, WarmStartFromABadAngleStillGivesTheRightAnswer
     if (!this->agrees(c, this->solve(c, &warm), o, "bad warm start") && ++failures > 10) break;
   }
   EXPECT_EQ(failures, 0);
+}
+
+TYPED_TEST(ContactGeometryOracle, SmallWarmOffsetsTakeTheOneEvaluationPathAndMeetTheAccuracy) {
+  // White box: the pairs solved by the common-normal solver accept one step from a warm normal
+  // within 1e-6 and 1e-5 rad of the optimum (the drift of a dynamics step) without a second
+  // evaluation (detail::CommonNormal::try_warm), and that answer itself meets the oracle's
+  // tolerances. Spherocylinder flank contacts (the optimum on a kink) are left to the general
+  // path.
+  using TI = typename TestFixture::SI;
+  using TJ = typename TestFixture::SJ;
+  if constexpr (!std::is_same_v<TI, Ellipse> && !std::is_same_v<TJ, Ellipse>) {
+    GTEST_SKIP() << "closed form, no common-normal solver";
+  } else {
+    using Solver = detail::CommonNormal<typename detail::ModelOf<TI>::type,
+                                        typename detail::ModelOf<TJ>::type>;
+    int tried = 0, taken = 0, failures = 0;
+    for (int k = 0; k < 2000 && failures <= 10; ++k) {
+      const auto [c, o] = this->random_in_range(256);
+      if (!o.unique) continue;
+      for (double offset : {1e-6, -1e-5}) {
+        WarmStart warm;
+        warm.store(unit(o.normal_angle + offset));
+        const Solver solver(typename detail::ModelOf<TI>::type(c.si, c.pi),
+                            typename detail::ModelOf<TJ>::type(c.sj, c.pj),
+                            c.pj.centre - c.pi.centre);
+        typename Solver::Eval e;
+        ++tried;
+        if (!solver.try_warm(&warm, e)) continue;
+        ++taken;
+        if (!this->agrees(c, solver.finish(e, c.pi, c.pj), o, "one-evaluation path")) ++failures;
+      }
+    }
+    EXPECT_EQ(failures, 0);
+    std::printf("one-evaluation path taken in %d of %d warm starts\n", taken, tried);
+    EXPECT_GT(taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * tried / 10);
+  }
 }
 
 }  // namespace

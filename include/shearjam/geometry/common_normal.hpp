@@ -39,15 +39,24 @@ struct SupportValue {
   double dh = 0.0;
   double d2h = 0.0;
   double d3h = 0.0;
+  double inv_h = 0.0;  // 1/h where the model computes it (ellipse); unused otherwise
+};
+
+/// Bounds for one body over an interval |phi - phi0| <= T: |h''''| <= d4 and radius of curvature
+/// <= rho. The default (+inf) means no bound (a kink in the interval, or an unknown model).
+struct Bound4 {
+  double d4 = infinity;
+  double rho = infinity;
 };
 
 /// n rotated by d radians (no trig for small steps: Taylor to O(d^7)).
-inline Vec2 rotate_by(const Vec2& n, double d) {
+[[gnu::always_inline]] inline Vec2 rotate_by(const Vec2& n, double d) {
   double c, s;
   if (std::abs(d) < 1e-2) {
-    const double d2 = d * d;
-    s = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0));
-    c = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+    // grouped for a short dependency chain; constants as products (x / 6.0 would be a division)
+    const double d2 = d * d, d4 = d2 * d2;
+    s = d * ((1.0 - d2 * (1.0 / 6.0)) + d4 * (1.0 / 120.0));
+    c = (1.0 - 0.5 * d2) + d4 * ((1.0 / 24.0) - d2 * (1.0 / 720.0));
   } else {
     c = std::cos(d);
     s = std::sin(d);
@@ -68,8 +77,12 @@ inline double wrap_angle(double phi) {
 // phi of n, not only n: the solver then tracks phi, otherwise it never computes an angle);
 // SupportValue eval(n, phi, side) (side = +1/-1 picks
 // the branch right/left of a kink when n is exactly a kink normal, 0 otherwise); double radius(n,
-// SupportValue) (radius of curvature at the support point); double min_radius(); double
-// angular_scale() (feature width in phi); and, when not smooth, the kink interface below.
+// SupportValue) (radius of curvature at the support point); min_radius_num() / min_radius_den()
+// (the smallest radius of curvature as a quotient: the certificate then needs no division);
+// double angular_scale() (feature width in phi); double width() (the smallest width); Bound4
+// bound4(n, SupportValue at n, T) (bounds on |h''''| and rho over |phi - phi(n)| <= T, for the
+// a-posteriori acceptance of a step, CommonNormal::accept); and, when not smooth, the kink
+// interface below.
 
 struct DiscModel {
   static constexpr bool smooth = true;
@@ -78,35 +91,64 @@ struct DiscModel {
   DiscModel(const Disc& d, const Pose&) : r(0.5 * d.diameter) {}
   SupportValue eval(const Vec2&, double, int) const { return {r, 0.0, 0.0, 0.0}; }
   double radius(const Vec2&, const SupportValue&) const { return r; }
-  double min_radius() const { return r; }
+  double min_radius_num() const { return r; }
+  double min_radius_den() const { return 1.0; }
   double angular_scale() const { return 1.0; }
   double size() const { return r; }
+  double width() const { return 2.0 * r; }
+  Bound4 bound4(const Vec2&, const SupportValue&, double) const { return {0.0, r}; }
 };
 
 struct EllipseModel {
   static constexpr bool smooth = true;
   static constexpr bool needs_phi = false;
-  double A, B;  // squared semi-axes
-  Vec2 e;       // major axis
+  double A, B;    // squared semi-axes
+  Vec2 e;         // major axis
+  double ha, hb;  // the semi-axes: sqrt(A), sqrt(B) exactly (sqrt(fl(x^2)) = |x|), no sqrt
   EllipseModel(const Ellipse& s, const Pose& p)
-      : A(0.25 * s.a * s.a), B(0.25 * s.b * s.b), e(p.axis) {}
+      : A(0.25 * s.a * s.a), B(0.25 * s.b * s.b), e(p.axis), ha(0.5 * s.a), hb(0.5 * s.b) {}
   // psi = phi - theta: cos psi = n.e, sin psi = e x n; g = h^2 = A cos^2 + B sin^2,
   // g' = 2k cs, g'' = 2k (c^2 - s^2), g''' = -8k cs (k = B - A);
   // h' = g'/2h, h'' = (g''/2 - h'^2)/h, h''' = (g'''/2 - 3 h' h'')/h.
   [[gnu::always_inline]] SupportValue eval(const Vec2& n, double, int) const {
+    // 1/h = h / g: the division and the sqrt run side by side; h1^2 = kcs^2 / g and
+    // h''' = -h' (4 + 3 h'' / h), so that little waits on 1/h.
     const double c = n.dot(e), s = cross(e, n);
-    const double k = B - A, kcs = k * c * s;
-    const double h = std::sqrt(A * c * c + B * s * s);
-    const double inv = 1.0 / h;
+    const double k = B - A, kcs = k * c * s, k2 = k * (c * c - s * s);
+    const double g = A * c * c + B * s * s;
+    const double h = std::sqrt(g), ig = 1.0 / g;
+    const double inv = h * ig;
     const double h1 = kcs * inv;
-    const double h2 = (k * (c * c - s * s) - h1 * h1) * inv;
-    const double h3 = (-4.0 * kcs - 3.0 * h1 * h2) * inv;
-    return {h, h1, h2, h3};
+    const double h2 = (k2 - kcs * kcs * ig) * inv;
+    const double h3 = -h1 * (4.0 + 3.0 * (h2 * inv));
+    return {h, h1, h2, h3, inv};
   }
   double radius(const Vec2&, const SupportValue& v) const { return A * B / (v.h * v.h * v.h); }
-  double min_radius() const { return std::min(A, B) / std::sqrt(std::max(A, B)); }
+  double min_radius_num() const { return std::min(A, B); }  // min(A, B) / sqrt(max(A, B))
+  double min_radius_den() const { return std::max(ha, hb); }
   double angular_scale() const { return std::sqrt(std::min(A, B) / std::max(A, B)); }
-  double size() const { return std::sqrt(std::max(A, B)); }
+  double size() const { return std::max(ha, hb); }
+  double width() const { return 2.0 * std::min(ha, hb); }
+  /// Bounds on |h''''| and rho over |phi - phi0| <= T from the state v at phi0 (v.inv_h = 1/h).
+  /// g = h^2 = (A + B)/2 + (A - B)/2 cos 2psi, so g''' = -4 g', g'''' = -4 g'', |g''| <= 2|k|,
+  /// |g'''| <= 4|k|; on the interval |g'| <= G1 = |g'_0| + 2|k|T, |g''| <= G2 = |g''_0| + 4|k|T,
+  /// and g >= g_0 (1 - eps) with eps = (|g'_0| + |k|T) T / g_0, so for eps <= 1/2
+  /// 1/h <= (1/h_0) / sqrt(1 - eps) <= (1/h_0)(1 + eps) = I. Term by term in
+  ///   h'''' = g''''/2h - (3 g''^2 + 4 g' g''')/4h^3 + 9 g'^2 g''/4h^5 - 15 g'^4/16h^7:
+  ///   |h''''| <= 2 G2 I + (3/4 G2^2 + 4 G1^2) I^3 + 9/4 G1^2 G2 I^5 + 15/16 G1^4 I^7,
+  /// and rho = A B / h^3 <= A B I^3.
+  [[gnu::always_inline]] Bound4 bound4(const Vec2& n, const SupportValue& v, double T) const {
+    const double c = n.dot(e), s = cross(e, n), k = B - A, akT = std::abs(k) * T;
+    const double g1 = std::abs(2.0 * (k * c * s)), g2 = std::abs(2.0 * (k * (c * c - s * s)));
+    const double eps = (g1 + akT) * T * (v.inv_h * v.inv_h);
+    if (!(eps <= 0.5)) return {};
+    const double G1 = g1 + 2.0 * akT, G2 = g2 + 4.0 * akT, G1s = G1 * G1;
+    const double I = v.inv_h * (1.0 + eps), I2 = I * I;
+    const double d4 =
+        I *
+        (2.0 * G2 + I2 * (0.75 * (G2 * G2) + G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
+    return {d4, A * B * (I * I2)};
+  }
 };
 
 struct SpherocylinderModel {
@@ -138,9 +180,20 @@ struct SpherocylinderModel {
     return has_kinks() && std::abs(n.dot(e)) <= Spherocylinder::flank_normal_tolerance ? infinity
                                                                                        : r;
   }
-  double min_radius() const { return r; }
+  double min_radius_num() const { return r; }
+  double min_radius_den() const { return 1.0; }
   double angular_scale() const { return r / (r + half); }
   double size() const { return r + half; }
+  double width() const { return 2.0 * r; }
+  /// On one cap branch h'''' = h - r = sg half n.e, so |h''''| <= half and rho = r, provided the
+  /// interval holds no kink: n(t).e = cos t (n.e) - sin t (e x n) keeps its sign for |t| <= T
+  /// when |n.e| (1 - T^2/2) > T |e x n|.
+  Bound4 bound4(const Vec2& n, const SupportValue&, double T) const {
+    if (!has_kinks()) return {0.0, r};
+    const double c = std::abs(n.dot(e)), s = std::abs(cross(e, n));
+    if (!(c * (1.0 - 0.5 * T * T) > T * s)) return {};
+    return {half, r};
+  }
   /// Kink normals +-perp(e) and their angles; returns how many (0 or 2).
   int kinks(double* angles, Vec2* normals) const {
     if (!has_kinks()) return 0;
@@ -182,9 +235,12 @@ struct GenericSmoothModel {
   double radius(const Vec2& n, const SupportValue&) const {
     return shape->radius_of_curvature(n, theta);
   }
-  double min_radius() const { return 0.0; }  // no certificate: always safeguarded
+  double min_radius_num() const { return 0.0; }  // no certificate: always safeguarded
+  double min_radius_den() const { return 1.0; }
   double angular_scale() const { return shape->width() / shape->length(); }
   double size() const { return shape->bounding_radius(); }
+  double width() const { return shape->width(); }
+  Bound4 bound4(const Vec2&, const SupportValue&, double) const { return {}; }  // no h''''
 };
 
 template <class S>
@@ -215,6 +271,7 @@ class CommonNormal {
     Vec2 n{1.0, 0.0};
     SupportValue si, sj;
     double f = -infinity, f1 = 0.0, f2 = 0.0, f3 = 0.0;
+    double f_err = 0.0;  // bound on |f - s| when the last step was accepted by accept(), else 0
   };
 
   CommonNormal(const MI& mi, const MJ& mj, const Vec2& r) : mi_(mi), mj_(mj), r_(r) {}
@@ -289,9 +346,80 @@ class CommonNormal {
     return false;
   }
 
-  /// Overlap up to which a local maximum is certainly the global one.
-  double certified_overlap() const { return (mi_.min_radius() + mj_.min_radius()) * (1.0 - 1e-9); }
-  bool certified(const Eval& e) const { return e.f >= -certified_overlap(); }
+  /// The warm-started fast path, tried before solve(): one evaluation at the stored normal and
+  /// one step d, the root of the quadratic Taylor model f' + f'' d + f''' d^2/2 by series
+  /// reversion from Newton's u = -f'/f'' (d = u - c u^2 + 2 c^2 u^3, c = f'''/2f'': the one
+  /// division can start as soon as f'' is known), kept only when accept() proves it and the
+  /// result is certified. False sends the call to solve(), which starts again from the same
+  /// normal. The stored normal is used as it is when |n|^2 is 1 to 1e-15 (f and its derivatives
+  /// scale with |n|; the step, the bounds and the certificate are scale-free to that order), so
+  /// that the renormalisation is off the dependency chain; a branch (not a blend) renormalises
+  /// it when round-off has built up beyond that.
+  [[gnu::always_inline]] bool try_warm(const WarmStart* warm, Eval& out) const {
+    if constexpr (needs_phi) {
+      return false;
+    } else {
+      if (!(warm && warm->valid)) return false;
+      Vec2 n = warm->normal();
+      const double sq = n.squaredNorm();
+      if (!(std::abs(sq - 1.0) <= 1e-15)) [[unlikely]] {
+        // round-off built up over many calls: the Newton step of unit_warm_normal (its error
+        // 3/4 (|n|^2 - 1)^2 is below 1e-16 here); anything farther from unit goes to solve()
+        if (!(std::abs(sq - 1.0) <= 1e-8)) return false;
+        n = unit_warm_normal(*warm);
+      }
+      if (on_kink(n)) return false;
+      Eval p = eval(0.0, n, 0);
+      if (!(p.f2 < 0.0)) return false;
+      const double q = 1.0 / p.f2, u = -p.f1 * q, cu = 0.5 * p.f3 * q * u;
+      const double d = u * (1.0 - cu * (1.0 - 2.0 * cu));
+      if (!accept(p, d, p.f_err)) return false;
+      out = polish(p, d);
+      return certified(out);
+    }
+  }
+
+  /// A-posteriori test of a step d from p (off a kink) without a new evaluation. On
+  /// I = [phi - T, phi + T], T = 2 (|d| + tol_angle), |f''''| <= M4 = |n.r| + T |n'.r| + the
+  /// models' bounds on |h''''| (bound4), so by Taylor with remainder
+  ///   f''(t) <= f'' + |f'''| T + M4 T^2/2 = -m   and
+  ///   |f'(phi + d)| <= |f' + f'' d + f''' d^2/2| + M4 |d|^3/6 = P.
+  /// With m > 0 and P <= m tol_angle, f' has exactly one zero in I, within
+  /// tol_angle of phi + d: a strict local maximum. The polish (third-order Taylor of h from phi)
+  /// then has |f - s| <= M4 d^4/24 + |f''|_max tol_angle^2/2 and support points within
+  /// max d4 (|d|^3/6 + d^4/24) + max rho P/m of the exact ones; these must be below tol_s and
+  /// tol_point times the smaller width. f_err (the bound on |f - s|) feeds the certificate.
+  /// Round-off in the bounds themselves is of relative order 1e-15.
+  [[gnu::always_inline]] bool accept(const Eval& p, double d, double& f_err) const {
+    constexpr double tol_angle = 1e-11, tol_s = 1e-13, tol_point = 1e-10, max_d = 1e-2;
+    const double D = std::abs(d), T = 2.0 * (D + tol_angle);
+    if (!(D <= max_d)) return false;
+    const Bound4 bi = mi_.bound4(p.n, p.si, T), bj = mj_.bound4(p.n, p.sj, T);
+    const double M4 = std::abs(p.n.dot(r_)) + T * std::abs(perp(p.n).dot(r_)) + bi.d4 + bj.d4;
+    const double a3T = std::abs(p.f3) * T, M4T = 0.5 * M4 * T * T;
+    const double m = -(p.f2 + a3T + M4T);
+    const double D3 = D * D * D * (1.0 / 6.0);
+    const double P = std::abs(p.f1 + p.f2 * d + 0.5 * p.f3 * d * d) + M4 * D3;
+    if (!(m > 0.0 && P <= tol_angle * m)) return false;
+    const double w = std::min(mi_.width(), mj_.width());
+    const double M2 = -p.f2 + a3T + M4T;  // |f''| on I
+    const double e_f = 0.25 * M4 * D3 * D + 0.5 * M2 * tol_angle * tol_angle;
+    // support points: Taylor error of h, h' plus rho times the angle error (<= P/m)
+    const double e_h = std::max(bi.d4, bj.d4) * D3 * (1.0 + 0.25 * D);
+    if (!(e_f <= tol_s * w && std::max(bi.rho, bj.rho) * P <= (tol_point * w - e_h) * m))
+      return false;
+    f_err = e_f;
+    return true;
+  }
+
+  /// A local maximum is certainly the global one when it is a gap or its overlap is at most
+  /// (1 - 1e-9)(rho_min,i + rho_min,j) (the quotients num/den multiplied out: no division); an
+  /// accepted step's f_err counts against it.
+  bool certified(const Eval& e) const {
+    const double di = mi_.min_radius_den(), dj = mj_.min_radius_den();
+    return (e.f_err - e.f) * (di * dj) <=
+           (mi_.min_radius_num() * dj + mj_.min_radius_num() * di) * (1.0 - 1e-9);
+  }
 
   /// Global safeguard: sample phi over the circle (kinks on the grid), refine every bracketed
   /// local maximum and every kink maximum, return the best. Throws when it cannot certify it.
@@ -476,8 +604,8 @@ class CommonNormal {
   }
 
   /// The evaluation moved by a small d, by Taylor expansion to third order in h.
-  static Eval polish(Eval p, double d) {
-    const double d2 = 0.5 * d * d, d3 = d2 * d / 3.0;
+  [[gnu::always_inline]] static Eval polish(Eval p, double d) {
+    const double d2 = 0.5 * d * d, d3 = d2 * d * (1.0 / 3.0);
     p.phi += d;
     p.n = rotate_by(p.n, d);
     for (SupportValue* v : {&p.si, &p.sj}) {
@@ -522,14 +650,28 @@ class CommonNormal {
   Vec2 r_;
 };
 
-/// Common-normal contact of any two shapes with support models.
+/// The general path: the solver from the warm start or the centre direction, certified or
+/// globally safeguarded. Out of line, so that the fast path's solver never leaves registers.
+template <class SI, class SJ>
+[[gnu::noinline]] ContactGeometry common_normal_solve(const SI& si, const Pose& pi_, const SJ& sj,
+                                                      const Pose& pj_, const WarmStart* warm) {
+  using MI = typename ModelOf<SI>::type;
+  using MJ = typename ModelOf<SJ>::type;
+  const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
+  return solver.finish(solver.solve(warm), pi_, pj_);
+}
+
+/// Common-normal contact of any two shapes with support models: the warm-started fast path
+/// (CommonNormal::try_warm), else common_normal_solve.
 template <class SI, class SJ>
 ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj_,
                                       WarmStart* warm) {
   using MI = typename ModelOf<SI>::type;
   using MJ = typename ModelOf<SJ>::type;
   const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
-  const ContactGeometry g = solver.finish(solver.solve(warm), pi_, pj_);
+  typename CommonNormal<MI, MJ>::Eval e;
+  const ContactGeometry g = solver.try_warm(warm, e) ? solver.finish(e, pi_, pj_)
+                                                     : common_normal_solve(si, pi_, sj, pj_, warm);
   if (warm) warm->store(g.normal);
   return g;
 }
