@@ -19,8 +19,15 @@
 // P = F_top,y / L, Z (wall contacts counted once), S2 (centre band). Means and block standard
 // errors (10 blocks) over the rows; CPU time by std::clock (this process, one thread).
 //
-//   implicit_study_bench OUT.csv [particles strain explicit_budget k_list J_list strain_caps]
+// With a solver list (ldlt, llt, cg_ichol, cg_diagonal: jacobian/linear_solvers.hpp) the
+// implicit runs are repeated from the same state with each linear solver for the Newton matrix;
+// their rows are named implicit_euler:SOLVER (plain implicit_euler is ldlt, the default). An
+// explicit budget of 0 skips the explicit runs.
+//
+//   implicit_study_bench OUT.csv [particles strain explicit_budget k_list J_list strain_caps
+//                                 solver_list]
 //   e.g. implicit_study_bench out.csv 100 1.0 60 1e3,1e4 1e-2,1e-3,1e-4 1e-3
+//        implicit_study_bench solvers.csv 400 0.1 0 1e3 1e-3 3e-4 ldlt,llt,cg_ichol,cg_diagonal
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -179,8 +186,9 @@ void row(std::ostream& out, double k, double J, const std::string& method, doubl
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::cerr << "usage: " << argv[0]
-              << " OUT.csv [particles strain explicit_budget_s k_list J_list strain_caps]\n";
+    std::cerr
+        << "usage: " << argv[0]
+        << " OUT.csv [particles strain explicit_budget_s k_list J_list strain_caps solver_list]\n";
     return 2;
   }
   int particles = argc > 2 ? std::stoi(argv[2]) : 100;
@@ -189,6 +197,17 @@ int main(int argc, char** argv) {
   const auto ks = parse_list(argc > 5 ? argv[5] : "1e3,1e4");
   const auto Js = parse_list(argc > 6 ? argv[6] : "1e-2,1e-3,1e-4");
   const auto caps = parse_list(argc > 7 ? argv[7] : "3e-4");
+  std::vector<std::string> solvers;
+  {
+    std::stringstream in(argc > 8 ? argv[8] : "ldlt");
+    std::string item;
+    while (std::getline(in, item, ',')) solvers.push_back(item);
+  }
+  for (const auto& name : solvers)
+    if (name != "ldlt" && name != "llt" && name != "cg_ichol" && name != "cg_diagonal") {
+      std::cerr << "unknown solver '" << name << "' (ldlt, llt, cg_ichol, cg_diagonal)\n";
+      return 2;
+    }
   std::ofstream out(argv[1]);
   out << "k_over_P,J,method,knob,strain,cpu,cpu_per_strain,steps,evaluations,newton_iterations,"
          "rejected,phi,se_phi,shear_stress,se_shear_stress,P,se_P,Z,se_Z,S2,se_S2,error\n";
@@ -226,27 +245,41 @@ int main(int argc, char** argv) {
       warm.advance_to(t + 0.5 / J);
       x = warm.state();
       t = warm.time();
-      sj::IntegratorSettings es;
-      es.dt = 0.2 * sc.t_contact;
-      Sim<sj::Euler> expl(make_system(sc, k, d), x, es, t);
-      const Outcome oe = run(expl, J, strain, budget);
-      row(out, k, J, "euler", 0.2, oe);
-      std::cerr << "  J " << J << " euler 0.2 t_c: " << oe.cpu / oe.strain << " s/strain over "
-                << oe.strain << " strain, phi " << block_mean(oe.phi).first << " " << oe.error
-                << "\n";
+      Outcome oe;
+      if (budget > 0.0) {
+        sj::IntegratorSettings es;
+        es.dt = 0.2 * sc.t_contact;
+        Sim<sj::Euler> expl(make_system(sc, k, d), x, es, t);
+        oe = run(expl, J, strain, budget);
+        row(out, k, J, "euler", 0.2, oe);
+        std::cerr << "  J " << J << " euler 0.2 t_c: " << oe.cpu / oe.strain << " s/strain over "
+                  << oe.strain << " strain, phi " << block_mean(oe.phi).first << " " << oe.error
+                  << "\n";
+      }
       for (double cap : caps) {
-        Sim<sj::ImplicitEuler> impl(make_system(sc, k, d), x, implicit_settings(sc, cap), t);
-        const Outcome oi = run(impl, J, strain, 1e9);
-        row(out, k, J, "implicit_euler", cap, oi);
-        // The same strain window as the explicit run, for a like-for-like comparison.
-        if (oe.phi.size() < oi.phi.size())
-          row(out, k, J, "implicit_euler_window", cap, first_rows(oi, oe.phi.size()));
-        std::cerr << "  J " << J << " implicit cap " << cap << ": " << oi.cpu / oi.strain
-                  << " s/strain, steps " << oi.steps << ", Newton " << oi.stats.newton_iterations
-                  << ", rejected "
-                  << oi.stats.rejected_newton + oi.stats.rejected_contacts +
-                         oi.stats.rejected_strain
-                  << ", phi " << block_mean(oi.phi).first << " " << oi.error << "\n";
+        for (const auto& name : solvers) {
+          auto implicit_run = [&]<class Solver>() {
+            Sim<sj::ImplicitEulerWith<Solver>> impl(make_system(sc, k, d), x,
+                                                    implicit_settings(sc, cap), t);
+            return run(impl, J, strain, 1e9);
+          };
+          const Outcome oi =
+              name == "llt"           ? implicit_run.operator()<sj::SimplicialLltSolver>()
+              : name == "cg_ichol"    ? implicit_run.operator()<sj::CgIncompleteCholeskySolver>()
+              : name == "cg_diagonal" ? implicit_run.operator()<sj::CgDiagonalSolver>()
+                                      : implicit_run.operator()<sj::SimplicialLdltSolver>();
+          const std::string method = name == "ldlt" ? "implicit_euler" : "implicit_euler:" + name;
+          row(out, k, J, method, cap, oi);
+          // The same strain window as the explicit run, for a like-for-like comparison.
+          if (budget > 0.0 && oe.phi.size() < oi.phi.size())
+            row(out, k, J, method + "_window", cap, first_rows(oi, oe.phi.size()));
+          std::cerr << "  J " << J << " " << method << " cap " << cap << ": " << oi.cpu / oi.strain
+                    << " s/strain, steps " << oi.steps << ", Newton " << oi.stats.newton_iterations
+                    << ", rejected "
+                    << oi.stats.rejected_newton + oi.stats.rejected_contacts +
+                           oi.stats.rejected_strain
+                    << ", phi " << block_mean(oi.phi).first << " " << oi.error << "\n";
+        }
       }
     }
   }

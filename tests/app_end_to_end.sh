@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # End to end: the shearjam command on a tiny scene writes every output, a run killed mid-way and
 # resumed gives the same time series as an uninterrupted run (bit-identical with a fixed-step
-# integrator), and bad input is rejected with exit code 2 and nothing written.
+# integrator), bad input (a time step above the explicit limit included) is rejected with exit
+# code 2 and nothing written, a NaN mid-run stops the run with its last checkpoint intact, and an
+# overlap deeper than half a width stops it with the pair, the time and the reason.
 set -uo pipefail
 app=$1
 work=$(mktemp -d)
@@ -77,10 +79,59 @@ expect_rejected "not compiled" "Nearest compiled variant" --set shape=spherocyli
 printf 'phi = 0.85\nbogus = 1\n' > "$work/scene.ini"
 expect_rejected "bad scene file" "scene.ini:2: unknown key 'bogus'" --config "$work/scene.ini"
 
+# 4b. A time step above the explicit-Euler limit (1 t_c, t_c = min drag / k; tiny scene: k = 100,
+#     t_c = 0.028 for its smallest allowed particle) is refused naming the key, the limit in units of t_c and its value.
+expect_rejected "dt above the stability limit" "key 'dt' = 1 is above the stability limit" \
+  "${tiny[@]}" --set dt=1
+expect_rejected "dt limit in units of t_c" "allowed: 0 (automatic, 0.2 t_c) or (0, 1 t_c\] = (0, " \
+  "${tiny[@]}" --set dt=1
+expect_rejected "bad test option" "test-inject-nan" "${tiny[@]}" --test-inject-nan=x@1
+
 # 5. An existing run directory is never overwritten without --force.
 before=$(md5sum "$work/a/summary.csv")
 out=$("$app" run "${tiny[@]}" --output "$work/a" --quiet 2>&1)
 [ $? -eq 2 ] || fail "an existing directory must be refused"
 [ "$(md5sum "$work/a/summary.csv")" = "$before" ] || fail "the existing run was modified"
+
+# 6. A non-finite number mid-run stops the run where it appears and leaves the last checkpoint
+#    intact. The hidden test option sets the x of particle 5 to NaN between two steps, right after
+#    the forward phase's 5th row (the time of that row in the uninterrupted run c); with a
+#    checkpoint due after every row, the next one would store it. Expected: a non-zero exit, the
+#    error naming particle 5, that time and the quantity x; no NaN or Inf in any output; and the
+#    run resumed from its checkpoint finishing with exactly the time series of run c.
+t_nan=$(awk -F, 'NR == 6 && $(NF-1) == 1 { print $1 }' "$work/c/realization_000/timeseries.csv")
+[ -n "$t_nan" ] || fail "run c has no 5th forward row"
+"$app" run "${tiny[@]}" --set realizations=1 --set checkpoint_every=1e-9 --output "$work/e" \
+  --quiet --test-inject-nan="5@$t_nan" 2>"$work/e.err"
+rc=$?
+[ $rc -ne 0 ] || fail "a NaN in the state must stop the run with a non-zero exit"
+[ -f "$work/e/realization_000/checkpoint.bin" ] || fail "no checkpoint before the NaN"
+for where in "$work/e.err" "$work/e/realization_000/error.txt"; do
+  grep -q "non-finite x of particle 5 at t = " "$where" || fail "$where does not name it: $(cat "$where")"
+done
+t_err=$(sed -n 's/.*non-finite x of particle 5 at t = \([^ ]*\) .*/\1/p' "$work/e/realization_000/error.txt")
+awk -v a="$t_err" -v b="$t_nan" 'BEGIN { exit !(a != "" && (a - b) ^ 2 <= (1e-9 * b) ^ 2) }' \
+  || fail "the error's time $t_err is not that of the poisoned row ($t_nan)"
+for f in timeseries.csv preparation.csv snapshots.xyz; do
+  grep -qiwE 'nan|-?inf|infinity' "$work/e/realization_000/$f" && fail "non-finite number in $f"
+done
+grep -qiwE 'nan|-?inf|infinity' "$work/e/summary.csv" && fail "non-finite number in summary.csv"
+"$app" run --resume "$work/e" --quiet || fail "resume from the checkpoint before the NaN failed"
+[ -e "$work/e/realization_000/error.txt" ] && fail "error.txt of the failed attempt left behind"
+cmp "$work/e/realization_000/timeseries.csv" "$work/c/realization_000/timeseries.csv" \
+  || fail "the run resumed after the NaN differs from the uninterrupted one"
+
+# 7. The overlap guard: contacts far too soft for the load (k / P = 3: overlaps of about
+#    P <a> / k = 0.3 <a>, beyond half the width of the thinnest bodies) stop the run at an output
+#    row with the pair, the time and the reason, exit 3, and nothing absurd written after it.
+#    (A too-large dt is refused before the run, 4b; the tiny run of 1 at the automatic dt and
+#    k / P = 100 is not stopped.)
+out=$("$app" run "${tiny[@]}" --set realizations=1 --set stiffness=3 --output "$work/g" --quiet 2>&1)
+rc=$?
+[ $rc -eq 3 ] || fail "stiffness = 3: exit code $rc, expected 3 (realization failed)"
+pattern="overlap of particle [0-9]* and \(wall \)\?particle [0-9]* is .* x the smaller width .* at t"
+pattern="$pattern = [0-9.e+-]*: time step too large or contacts too soft"
+echo "$out" | grep -q "$pattern" || fail "stiffness = 3: '$out' does not name the pair, time, reason"
+grep -q "$pattern" "$work/g/realization_000/error.txt" || fail "stiffness = 3: error.txt"
 
 echo "app end to end: all checks passed"

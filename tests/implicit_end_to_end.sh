@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # End to end (issue 8): `integrator = implicit_euler` runs the reversal protocol on a tiny ellipse
 # scene and a tiny disc scene, writes every output without NaN, is documented in
-# `shearjam run --help`, is refused with lubrication, and integrator = auto picks it at k/P >= 1e3.
+# `shearjam run --help`, is refused with lubrication, integrator = auto picks it at k/P >= 1e3,
+# and a run killed after a checkpoint and resumed gives the uninterrupted run's outputs bit for bit
+# (the checkpoint carries the stepper's memory: predictor, contact set, last rate).
 set -uo pipefail
 app=$1
 work=$(mktemp -d)
@@ -31,6 +33,34 @@ for shape in ellipse disc; do
   grep -q 'ImplicitEuler\|implicit_euler' "$out/meta.json" || fail "$shape: meta.json variant"
   rows=$(wc -l < "$out/realization_000/timeseries.csv")
   [ "$rows" -gt 10 ] || fail "$shape: only $rows time-series lines"
+done
+
+# Killed (SIGKILL) after its first checkpoint and resumed: the same outputs, bit for bit.
+# sigma = 0.5 P keeps the forward phase flowing (at the prepared state's sigma this tiny packing
+# arrests at once, and an arrested state continues identically with or without the memory).
+long=("${tiny[@]}" --set shape=ellipse --set aspect_ratio=2 --set checkpoint_every=0.2
+      --set sigma=0.5)
+"$app" run "${long[@]}" --output "$work/whole" --quiet || fail "uninterrupted implicit run"
+"$app" run "${long[@]}" --output "$work/killed" --quiet &
+pid=$!
+# Killed inside the forward phase (a checkpoint is written on its first row), where the stepper
+# memory matters: the preparation's steering restarts the stepper at every interval anyway.
+ts="$work/killed/realization_000/timeseries.csv"
+for _ in $(seq 1 600); do
+  [ -f "$ts" ] && [ "$(wc -l < "$ts")" -ge 4 ] && break
+  sleep 0.05
+done
+sleep 0.3
+kill -KILL $pid 2>/dev/null
+wait $pid 2>/dev/null
+[ -f "$work/killed/realization_000/checkpoint.bin" ] || fail "no checkpoint to resume from"
+[ -f "$work/killed/realization_000/summary.json" ] \
+  && fail "the run finished before it was killed: the resume check would prove nothing"
+"$app" run --resume "$work/killed" --quiet || fail "resume of the implicit run failed"
+# checkpoint.bin (written at the end too) holds the final state in binary: bit for bit.
+for f in timeseries.csv preparation.csv snapshots.xyz checkpoint.bin; do
+  cmp "$work/killed/realization_000/$f" "$work/whole/realization_000/$f" \
+    || fail "resumed implicit run: $f differs from the uninterrupted run's"
 done
 
 # integrator = auto picks implicit Euler at k/P >= 1e3 and explicit Euler below.

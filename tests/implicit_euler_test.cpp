@@ -1,7 +1,9 @@
 // The implicit (backward) Euler stepper (issue 8): first order against a tight reference, the
 // same physics as explicit Euler on a short run of a small ellipse scene between walls (rate and
 // stress control), bit-identical results for any thread count, rejected steps instead of wrong
-// ones, and a loud stall. Arrest of a jammed packing and k / P = 1e5 are in stability_test.cpp.
+// ones, a loud stall, a resume from the stepper's memory that continues bit for bit, and the
+// same steps whichever linear solver factorises the Newton matrix. Arrest of a jammed packing and k
+// / P = 1e5 are in stability_test.cpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -228,6 +230,71 @@ TEST(ImplicitEuler, StallsLoudlyWhenNoStepAboveDtMinConverges) {
     EXPECT_NE(std::string(e.what()).find("last rejection"), std::string::npos) << e.what();
   }
   for (double v : impl.state()) ASSERT_TRUE(std::isfinite(v));
+}
+
+/// Continues `from` in a fresh simulation: state, time, steps, driving, next step, neighbour
+/// list and (when remember is true) the stepper memory, as a checkpoint restores them.
+template <class I>
+WallSim<I> continued(const WallSim<I>& from, bool remember) {
+  auto c = from_packing<I>(from.system().driving(), implicit_settings());
+  c.restore(from.state(), from.time(), from.steps(), from.system().driving(),
+            from.stepping().next_dt(), from.system().neighbours().snapshot(),
+            remember ? from.stepping_memory() : SteppingMemory{});
+  return c;
+}
+
+TEST(ImplicitEuler, ResumedFromItsMemoryContinuesBitIdentically) {
+  const Driving d{Control::stress, 0.0, 0.0, 0.5};
+  auto whole = from_packing<ImplicitEuler>(d, implicit_settings());
+  auto first = from_packing<ImplicitEuler>(d, implicit_settings());
+  const double T = packing().t + 1.0, half = packing().t + 0.5;
+  // Both stop at `half` (a step is shortened to land there), as a run stops at its checkpoints.
+  whole.advance_to(half);
+  whole.advance_to(T);
+  first.advance_to(half);
+  auto resumed = continued(first, true);
+  resumed.advance_to(T);
+  ASSERT_EQ(resumed.steps(), whole.steps());
+  for (std::size_t k = 0; k < whole.state().size(); ++k)
+    ASSERT_EQ(resumed.state()[k], whole.state()[k]) << "entry " << k;
+  // Control: without the memory (the predictor restarts from the affine flow) the same resume
+  // is not bit-identical, so the memory is what makes the continuation exact.
+  auto forgetful = continued(first, false);
+  forgetful.advance_to(T);
+  EXPECT_NE(forgetful.state(), whole.state());
+}
+
+TEST(ImplicitEuler, RecallRefusesAMalformedMemory) {
+  auto sim = from_packing<ImplicitEuler>({Control::stress, 0.0, 0.0, 0.5}, implicit_settings());
+  sim.advance_to(packing().t + 0.1);
+  SteppingMemory m = sim.stepping_memory();
+  m.integers.pop_back();
+  EXPECT_THROW(sim.stepping().recall(m), std::runtime_error);
+}
+
+/// Every linear solver for the Newton matrix (jacobian/linear_solvers.hpp).
+template <class S>
+class ImplicitEulerLinearSolver : public ::testing::Test {};
+using LinearSolvers = ::testing::Types<SimplicialLdltSolver, SimplicialLltSolver,
+                                       CgIncompleteCholeskySolver, CgDiagonalSolver>;
+TYPED_TEST_SUITE(ImplicitEulerLinearSolver, LinearSolvers);
+
+TYPED_TEST(ImplicitEulerLinearSolver, TakesTheStepsOfTheDefaultSolverToNewtonsTolerance) {
+  // Newton stops once its correction is below abs_tol = 1e-9 whatever solves the linear system,
+  // so the converged steps agree to about abs_tol each; over the run the states may differ by
+  // at most (steps x abs_tol) if no step amplified the difference (a dissipative short run).
+  const Driving d{Control::rate, 1e-2, 0.0, 0.0};
+  auto ref = from_packing<ImplicitEuler>(d, implicit_settings());
+  auto sim = from_packing<ImplicitEulerWith<TypeParam>>(d, implicit_settings());
+  const double T = packing().t + 2.0;
+  const long steps = ref.advance_to(T);
+  sim.advance_to(T);
+  const std::int32_t n = ref.system().particle_count();
+  const double L = ref.system().boundary().length();
+  ASSERT_GT(steps, 5);
+  EXPECT_LT(max_distance(sim.state(), ref.state(), n, L),
+            static_cast<double>(steps) * implicit_settings().abs_tol);
+  EXPECT_EQ(measure(sim, {}).Z, measure(ref, {}).Z);
 }
 
 }  // namespace

@@ -266,7 +266,7 @@ void expect_jacobian_matches(Control control) {
   state_type v(z.size());
   sys.evaluate(z, v, 0.0);
   const double g = sys.last_evaluation().shear_rate;
-  BackwardEulerMatrix M;
+  BackwardEulerMatrix<> M;
   M.assemble(sys, z, h, g, true, wc);
   const Eigen::Index m = static_cast<Eigen::Index>(z.size());
   Eigen::MatrixXd J = M.dense_symmetric();
@@ -314,7 +314,7 @@ TEST(BackwardEulerJacobian, SymmetricPartIsPositiveDefiniteWithoutTheGeometricSt
   System sys = packing();
   sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
   const state_type& z = packing_state();
-  BackwardEulerMatrix M;
+  BackwardEulerMatrix<> M;
   const WallCoupling wc = sys.wall_coupling(z);
   M.assemble(sys, z, 1e3, 0.0, false, wc);  // a huge step: A ~ K, which is only PSD
   const Eigen::MatrixXd A = M.dense_symmetric();

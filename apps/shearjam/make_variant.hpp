@@ -34,6 +34,20 @@ Variant make_variant(std::string integrator_key = std::string(Integrator::name))
   v.run = [](const RunContext& ctx, int index, RealizationStatus& status) {
     return RealizationRunner<Shape, WallShape, Law, Integrator, Hydro>(ctx, index, status).run();
   };
+  if constexpr (!Hydro::is_velocity_dependent_pairwise) {
+    // Hard limits of the explicit fixed steps, in units of t_c = min drag / k (the app's automatic
+    // dt is 0.2 t_c). One contact between two bodies of drag zeta relaxes its overlap at rate
+    // 2 k / zeta = 2 / t_c; explicit Euler multiplies it by (1 - 2 dt / t_c) per step, which
+    // grows unless dt < t_c; classical RK4 is stable on the negative real axis up to
+    // |lambda dt| = 2.785, i.e. dt < 1.39 t_c. A particle with z contacts is stable only below
+    // about 2 t_c / z, so these limits are far above any accurate step (docs/accuracy.md: Euler
+    // 0.8 t_c is off in <Z> by 27 SE); steps between are left to the overlap guard of the run.
+    if constexpr (std::is_same_v<Integrator, Euler>) v.dt_limit_tc = 1.0;
+    if constexpr (std::is_same_v<Integrator, RungeKutta4>) v.dt_limit_tc = 1.39;
+    v.contact_time_floor = [](const Scene& s) {
+      return RealizationRunner<Shape, WallShape, Law, Integrator, Hydro>::contact_time_floor(s);
+    };
+  }
   return v;
 }
 

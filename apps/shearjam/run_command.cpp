@@ -15,6 +15,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "commands.hpp"
@@ -134,9 +135,16 @@ int run_command(const std::vector<std::string>& args) {
       "output,o", po::value<std::string>(), "run directory (default runs/run-DATE-TIME)")(
       "resume", po::value<std::string>(), "continue the run in DIR from its checkpoints")(
       "force", "replace an existing run directory")("quiet,q", "no progress line");
+  // Not in --help: for the end-to-end test of the non-finite-number path only
+  // (tests/app_end_to_end.sh). PARTICLE@TIME: after the first time-series row at or after TIME,
+  // the x of PARTICLE is set to NaN between two steps.
+  po::options_description hidden;
+  hidden.add_options()("test-inject-nan", po::value<std::string>());
+  po::options_description all;
+  all.add(opts).add(hidden);
   po::variables_map vm;
   try {
-    po::store(po::command_line_parser(args).options(opts).run(), vm);
+    po::store(po::command_line_parser(args).options(all).run(), vm);
     po::notify(vm);
   } catch (const po::error& e) {
     std::cerr << "shearjam run: " << e.what() << "\n";
@@ -151,6 +159,21 @@ int run_command(const std::vector<std::string>& args) {
 
   RunContext ctx;
   ctx.quiet = vm.count("quiet") > 0 || !isatty(STDERR_FILENO);
+  if (vm.count("test-inject-nan")) {
+    const std::string v = vm["test-inject-nan"].as<std::string>();
+    const auto at = v.find('@');
+    try {
+      std::size_t used = 0;
+      ctx.inject_nan.particle = std::stol(v.substr(0, at), &used);
+      if (at == std::string::npos || used != at || ctx.inject_nan.particle < 0)
+        throw std::invalid_argument(v);
+      ctx.inject_nan.time = std::stod(v.substr(at + 1));
+    } catch (const std::exception&) {
+      std::cerr << "shearjam run: --test-inject-nan = '" << v
+                << "' (allowed: PARTICLE@TIME, PARTICLE >= 0)\n";
+      return 2;
+    }
+  }
   try {
     if (vm.count("resume")) {
       if (vm.count("config") || vm.count("set") || vm.count("output")) {
@@ -203,6 +226,23 @@ int run_command(const std::vector<std::string>& args) {
                  "naming Simulation<Shape, ContactLaw, Hydrodynamics, Boundary, Integrator>); "
                  "'shearjam info' lists the compiled variants.\n";
     return 2;
+  }
+  if (variant->dt_limit_tc > 0.0 && ctx.scene.dt > 0.0) {
+    const double t_c = variant->contact_time_floor(ctx.scene);
+    const double limit = variant->dt_limit_tc * t_c;
+    if (ctx.scene.dt > limit) {
+      std::ostringstream msg;
+      msg.precision(4);
+      msg << "key 'dt' = " << ctx.scene.dt
+          << " is above the stability limit of integrator = " << ctx.scene.resolved_integrator()
+          << " (allowed: 0 (automatic, 0.2 t_c) or (0, " << variant->dt_limit_tc << " t_c] = (0, "
+          << limit << "]; t_c = min drag / k = " << t_c
+          << " for the smallest allowed particle, a = size_min <a> = " << ctx.scene.size_min
+          << ", k = stiffness x pressure = " << ctx.scene.stiffness * ctx.scene.pressure
+          << "; a larger step lets contacts overshoot and bodies tunnel into the packing)";
+      std::cerr << "shearjam run: " << msg.str() << "\n";
+      return 2;
+    }
   }
   if (ctx.scene.boundary == "none") {
     std::cerr << "shearjam run: boundary = none runs no reversal protocol (it has no walls to "

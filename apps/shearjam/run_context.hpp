@@ -16,6 +16,13 @@ struct RunContext {
   bool resume = false;
   bool quiet = false;
   std::atomic<bool>* stop = nullptr;
+  /// Testing only, the hidden option --test-inject-nan=PARTICLE@TIME (tests/app_end_to_end.sh):
+  /// after the first time-series row at or after TIME the x of PARTICLE is set to NaN, as a step
+  /// that produced a NaN would leave it. particle < 0: off.
+  struct InjectNan {
+    long particle = -1;
+    double time = 0.0;
+  } inject_nan;
 };
 
 /// Per-realization status shown on the progress line.

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <policies/boundary/rough_walls.hpp>
 #include <policies/hydro/lubrication.hpp>
@@ -17,6 +18,7 @@
 #include <shearjam/io/checkpoint.hpp>
 #include <shearjam/io/xyz.hpp>
 #include <shearjam/newtonian_system.hpp>
+#include <shearjam/observables/overlap_guard.hpp>
 #include <shearjam/protocol/placement.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <shearjam/simulation.hpp>
@@ -84,6 +86,10 @@ inline void check_row(const Observables& o, long realization) {
                            "realization " + std::to_string(realization));
 }
 
+/// Deepest overlap a run accepts, as a fraction of the smaller width of the pair
+/// (observables/overlap_guard.hpp): checked at every output row.
+inline constexpr double overlap_limit = 0.5;
+
 /// The right-hand side a variant runs: drag-only variants the overdamped engine, lubricated ones
 /// Newtonian dynamics with particle mass (docs/lubrication.md).
 template <class Shape, class Law, class Hydro, class Boundary>
@@ -103,6 +109,19 @@ class RealizationRunner {
   RealizationRunner(const RunContext& ctx, int index, RealizationStatus& status)
       : ctx_(ctx), index_(index), status_(status), dir_(ctx.output / realization_dir(index)) {}
 
+  /// The smallest contact time t_c = min(zeta_a, zeta_b, zeta_Mr / R^2) / k any realization of
+  /// the drag-only scene can have: that of a particle of the smallest allowed length
+  /// a = size_min <a> (<a> = 1; zeta_a, zeta_b grow with a at fixed aspect ratio, zeta_Mr / R^2
+  /// does not change with it), k = stiffness P_ext as in build(); in the app's time units.
+  static double contact_time_floor(const Scene& s) {
+    StokesDrag hydro(StokesDrag::params{s.eta_f});
+    const double a = s.size_min;
+    const Shape sh(a, a / (Shape::has_orientation ? s.aspect_ratio : 1.0));
+    const auto c = hydro.constants(sh.length(), sh.width());
+    const double R = sh.bounding_radius();
+    return std::min({c.zeta_a, c.zeta_b, c.zeta_Mr / (R * R)}) / (s.stiffness * s.pressure);
+  }
+
   static std::string realization_dir(int index) {
     std::ostringstream s;
     s << "realization_" << std::setw(3) << std::setfill('0') << index;
@@ -120,7 +139,10 @@ class RealizationRunner {
         result.ok = true;
         return result;
       }
+      fs::remove(dir_ / "error.txt");  // of an earlier attempt that this one continues
       Sim sim = build(result.seed);
+      const double b_min = smallest_width(sim.system());  // overlap guard: its screen
+      const std::string step_note = step_context();       // and what its message adds
       ProtocolProgress progress;
       std::deque<std::pair<double, double>> history;
       if (ctx_.resume && fs::exists(dir_ / "checkpoint.bin")) {
@@ -132,19 +154,27 @@ class RealizationRunner {
       }
       open_outputs();
       ProtocolSink sink;
+      bool injected = false;
       sink.row = [&](const Observables& o, Phase ph, double rescaled) {
         check_row(o, index_);
+        check_overlap_depth(sim, overlap_limit, b_min, step_note);
         write_values(series_, o);
         series_ << "," << static_cast<int>(ph) << "," << rescaled << "\n";
         series_.flush();
+        if (ctx_.inject_nan.particle >= 0 && !injected && o.t >= ctx_.inject_nan.time) {
+          inject_nan(sim);  // testing only (RunContext::inject_nan)
+          injected = true;
+        }
       };
       sink.preparation_row = [&](const Observables& o) {
         check_row(o, index_);
+        check_overlap_depth(sim, overlap_limit, b_min, step_note);
         write_values(prep_, o);
         prep_ << "\n";
         prep_.flush();
       };
       sink.snapshot = [&] {
+        check_finite_state(sim);  // never write a non-finite frame
         write_xyz_frame(xyz_, sim.system(), sim.state(), sim.time(),
                         (sim.state()[3 * sim.system().particle_count()] - progress.x_top_origin) /
                             sim.state()[3 * sim.system().particle_count() + 1]);
@@ -192,7 +222,7 @@ class RealizationRunner {
   }
 
  private:
-  Sim build(std::uint64_t seed) const {
+  Sim build(std::uint64_t seed) {
     const Scene& s = ctx_.scene;
     std::mt19937_64 rng(seed);
     PlacementSettings ps;
@@ -231,6 +261,8 @@ class RealizationRunner {
       // error of every observable with a factor 4 of margin to the first failing step
       // (docs/accuracy.md).
       is.dt = s.dt > 0.0 ? s.dt : 0.2 * dt_auto;
+      contact_time_ = dt_auto;
+      dt_ = is.dt;
       is.abs_tol = s.tolerance * mean_b;
       is.rel_tol = 0.0;
       is.max_displacement = s.max_displacement * mean_b;
@@ -243,7 +275,7 @@ class RealizationRunner {
   /// Automatic step: 1/20 of the stability limit 2 (c + sqrt(c^2 + k m)) / k of one contact
   /// (c the drag, m the mass or I / R^2), i.e. 0.2 zeta / k in the overdamped limit.
   template <class Placed>
-  Sim build_newtonian(Placed& placed) const {
+  Sim build_newtonian(Placed& placed) {
     const Scene& s = ctx_.scene;
     double mean_ab = 0.0, mean_b = 0.0;
     for (const auto& sh : placed.shapes) {
@@ -274,6 +306,7 @@ class RealizationRunner {
                Driving{Control::pressure, s.shear_rate, s.pressure, 0.0});
     IntegratorSettings is;
     is.dt = s.dt > 0.0 ? s.dt : dt_auto;
+    dt_ = is.dt;
     is.abs_tol = s.tolerance * mean_b;
     is.rel_tol = 0.0;
     is.max_displacement = s.max_displacement * mean_b;
@@ -309,6 +342,9 @@ class RealizationRunner {
 
   void write_checkpoint(const Sim& sim, const ProtocolProgress& p,
                         const std::deque<std::pair<double, double>>& history) {
+    // A non-finite state must never replace the last good checkpoint: stop here instead, naming
+    // where it is (the error leaves the earlier checkpoint.bin as it was).
+    check_finite_state(sim);
     series_.flush();
     prep_.flush();
     xyz_.flush();
@@ -320,6 +356,9 @@ class RealizationRunner {
     w.put_vector(sim.state());
     w.put(sim.system().driving());
     w.put_neighbours(sim.system().neighbours().snapshot());
+    const SteppingMemory memory = sim.stepping_memory();
+    w.put_vector(memory.reals);
+    w.put_vector(memory.integers);
     std::vector<double> h;  // (time, strain) pairs of the arrest window, flattened
     for (const auto& [ht, hs] : history) h.insert(h.end(), {ht, hs});
     w.put_vector(h);
@@ -337,12 +376,15 @@ class RealizationRunner {
     state_type x = r.get_vector<double>();
     const Driving d = r.get<Driving>();
     auto neighbours = r.get_neighbours();
+    SteppingMemory memory;
+    memory.reals = r.get_vector<double>();
+    memory.integers = r.get_vector<std::int64_t>();
     const auto h = r.get_vector<double>();
     history.clear();
     for (std::size_t k = 0; k + 1 < h.size(); k += 2) history.emplace_back(h[k], h[k + 1]);
     if (x.size() != sim.state().size())
       throw std::runtime_error("checkpoint does not match the scene (particle count differs)");
-    sim.restore(std::move(x), t, steps, d, next_dt, std::move(neighbours));
+    sim.restore(std::move(x), t, steps, d, next_dt, std::move(neighbours), memory);
     for (const char* f : {"timeseries.csv", "preparation.csv", "snapshots.xyz"}) {
       const auto size = r.get<std::uint64_t>();
       if (fs::exists(dir_ / f)) fs::resize_file(dir_ / f, size);
@@ -402,11 +444,43 @@ class RealizationRunner {
     return s;
   }
 
+  /// Throws NumericalError naming the first non-finite entry of the simulation's state.
+  static void check_finite_state(const Sim& sim) {
+    const auto& sys = sim.system();
+    std::size_t positions = sim.state().size();
+    if constexpr (newtonian) positions = sys.position_size();
+    check_state_finite(sim.state(), static_cast<std::size_t>(sys.particle_count()), positions,
+                       sim.time());
+  }
+
+  /// The time step against the contact time, for the deep-overlap message.
+  std::string step_context() const {
+    std::ostringstream s;
+    s.precision(4);
+    s << "integrator = " << ctx_.scene.resolved_integrator() << ", dt = " << dt_;
+    if (contact_time_ > 0.0 && std::isfinite(contact_time_))
+      s << " = " << dt_ / contact_time_ << " t_c, t_c = min drag / k = " << contact_time_;
+    return s.str();
+  }
+
+  /// Testing only: sets the x of particle ctx_.inject_nan.particle to NaN between steps, as a
+  /// step that produced a NaN would leave it, without the check a step's next evaluation makes.
+  void inject_nan(Sim& sim) const {
+    state_type x = sim.state();
+    const auto i = static_cast<std::size_t>(ctx_.inject_nan.particle);
+    if (3 * i >= x.size()) return;
+    x[3 * i] = std::numeric_limits<double>::quiet_NaN();
+    sim.restore(std::move(x), sim.time(), sim.steps(), sim.system().driving(),
+                sim.stepping().next_dt(), sim.system().neighbours().snapshot());
+  }
+
   const RunContext& ctx_;
   int index_;
   RealizationStatus& status_;
   fs::path dir_;
   std::ofstream series_, prep_, xyz_;
+  double dt_ = 0.0;            // the (first) time step of the stepper
+  double contact_time_ = 0.0;  // t_c of the drag-only engine (0: not computed)
 };
 
 }  // namespace shearjam::app

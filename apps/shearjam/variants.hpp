@@ -15,6 +15,10 @@ struct Variant {
   std::string shape, wall_shape, hydrodynamics, contact_law, integrator;
   std::string type_name;
   std::function<RealizationResult(const RunContext&, int, RealizationStatus&)> run;
+  /// Explicit fixed steppers of the drag-only engine: a user-set dt above dt_limit_tc x t_c is
+  /// refused before anything is written (0: no limit), t_c = contact_time_floor(scene).
+  double dt_limit_tc = 0.0;
+  std::function<double(const Scene&)> contact_time_floor;
 };
 
 const std::vector<Variant>& compiled_variants();

@@ -57,8 +57,11 @@ class Simulation {
     return taken;
   }
 
-  /// Change the driving; the right-hand side jumps, so the stepper restarts here.
+  /// Change the driving; the right-hand side jumps, so the stepper restarts here. The same
+  /// driving again is no change: the stepper keeps its memory (so a run resumed inside a phase,
+  /// which sets its phase's driving again, steps as the uninterrupted run did).
   void set_driving(const Driving& d) {
+    if (d == system_.driving()) return;
     system_.set_driving(d);
     stepping_.reset();
   }
@@ -69,10 +72,11 @@ class Simulation {
     stepping_.reset();
   }
 
-  /// Continue from a checkpoint: state, time, step count, driving, the next step size and the
-  /// neighbour list exactly as they were (bit-identical continuation for fixed steppers).
+  /// Continue from a checkpoint: state, time, step count, driving, the next step size, the
+  /// neighbour list and the stepper's memory exactly as they were (bit-identical continuation
+  /// for the fixed steppers and for the steppers that remember, RemembersSteps).
   void restore(state_type x, double t, long steps, const Driving& d, double next_dt,
-               NeighbourList::Snapshot neighbours) {
+               NeighbourList::Snapshot neighbours, const SteppingMemory& memory = {}) {
     x_ = std::move(x);
     t_ = t;
     steps_ = steps;
@@ -80,6 +84,14 @@ class Simulation {
     system_.neighbours().restore(std::move(neighbours));
     stepping_.reset();
     stepping_.set_next_dt(next_dt);
+    if constexpr (RemembersSteps<stepping_type>) stepping_.recall(memory);
+  }
+  /// What a checkpoint must keep of the stepper besides next_dt (empty for most steppers).
+  SteppingMemory stepping_memory() const {
+    if constexpr (RemembersSteps<stepping_type>)
+      return stepping_.memory();
+    else
+      return {};
   }
 
   /// Evaluate the right-hand side at the current state (fills system().last_evaluation()).

@@ -6,7 +6,8 @@
 //
 // Newton in force form, E(z) = D [(z - z^n)/h - v(z)] = 0 (jacobian/backward_euler_jacobian.hpp):
 // each iteration evaluates v once, assembles the symmetric part A = D/h + K (+ wall entry) on the
-// neighbour-list pattern, factorises it (SimplicialLDLT), and solves (A + u k^T) dz = -E with the
+// neighbour-list pattern, factorises it (the LinearSolver policy, jacobian/linear_solvers.hpp;
+// SimplicialLDLT by default, chosen by measurement), and solves (A + u k^T) dz = -E with the
 // stress-control coupling u k^T by Sherman-Morrison. The orientation dependence of the drag and
 // the derivatives of the affine velocity stay in the residual (their size relative to D/h is the
 // strain per step). The geometric stiffness f hess(delta) is used while A stays positive
@@ -24,7 +25,9 @@
 // max_strain_step and dt_max. StepperStalled when the step falls below dt_min.
 //
 // Written to Boost.Odeint's ControlledStepper concept (try_step succeeds or fails and suggests
-// the next step), wrapped for the Simulation host by ImplicitEuler::stepping.
+// the next step), wrapped for the Simulation host by ImplicitEuler::stepping. Its memory (the
+// predictor velocity, the start contact set, the last strain rate) goes into checkpoints
+// (RemembersSteps), so that a resumed run continues bit-identically.
 #pragma once
 
 #include <algorithm>
@@ -80,6 +83,7 @@ struct ImplicitEulerStats {
   double last_change_fraction = 0.0;
 };
 
+template <NewtonLinearSolver LinearSolver = SimplicialLdltSolver>
 class implicit_euler_stepper {
  public:
   using state_type = shearjam::state_type;
@@ -175,6 +179,33 @@ class implicit_euler_stepper {
   const ImplicitEulerStats& stats() const { return stats_; }
   const std::string& last_failure() const { return failure_; }
 
+  /// Layout: reals = (known_rate, velocity...), integers = (have_velocity, have_contacts,
+  /// |all|, |strong|, all..., strong...).
+  SteppingMemory memory() const {
+    SteppingMemory m;
+    m.reals.push_back(known_rate_);
+    if (have_velocity_) m.reals.insert(m.reals.end(), velocity_.begin(), velocity_.end());
+    m.integers = {have_velocity_, have_contacts_, static_cast<std::int64_t>(start_.all.size()),
+                  static_cast<std::int64_t>(start_.strong.size())};
+    m.integers.insert(m.integers.end(), start_.all.begin(), start_.all.end());
+    m.integers.insert(m.integers.end(), start_.strong.begin(), start_.strong.end());
+    return m;
+  }
+  void recall(const SteppingMemory& m) {
+    const auto bad = [] { throw std::runtime_error("implicit Euler: malformed stepper memory"); };
+    if (m.reals.empty() || m.integers.size() < 4) bad();
+    const auto n_all = static_cast<std::size_t>(m.integers[2]);
+    const auto n_strong = static_cast<std::size_t>(m.integers[3]);
+    if (m.integers.size() != 4 + n_all + n_strong) bad();
+    known_rate_ = m.reals[0];
+    have_velocity_ = m.integers[0] != 0;
+    have_contacts_ = m.integers[1] != 0;
+    velocity_.assign(m.reals.begin() + 1, m.reals.end());
+    if (have_velocity_ == velocity_.empty()) bad();
+    start_.all.assign(m.integers.begin() + 4, m.integers.begin() + 4 + n_all);
+    start_.strong.assign(m.integers.begin() + 4 + n_all, m.integers.end());
+  }
+
  private:
   /// Newton for one step of size h from (x0, t); the solution in z_. False (with failure_) when
   /// it must be retried smaller.
@@ -208,7 +239,7 @@ class implicit_euler_stepper {
     const WallCoupling wc = sys.wall_coupling(x0);
     const std::size_t n = x0.size();
     const std::int32_t N = sys.particle_count();
-    const std::vector<char> free = BackwardEulerMatrix::free_entries(n, wc);
+    const std::vector<char> free = BackwardEulerMatrix<LinearSolver>::free_entries(n, wc);
     const auto& radius = sys.contact_forces().bounding_radii();
     z_.resize(n);
     if (have_velocity_ && velocity_.size() == n) {
@@ -309,7 +340,10 @@ class implicit_euler_stepper {
         }
       }
       b = -b;
-      matrix_.solve(b, dz);
+      if (!matrix_.solve(b, dz)) {
+        failure_ = "linear solver did not converge";
+        return false;
+      }
       double size = 0.0;
       for (std::int32_t i = 0; i < N; ++i)
         size = std::max({size, std::abs(dz[3 * i]), std::abs(dz[3 * i + 1]),
@@ -387,7 +421,7 @@ class implicit_euler_stepper {
   }
 
   IntegratorSettings s_;
-  BackwardEulerMatrix matrix_;
+  BackwardEulerMatrix<LinearSolver> matrix_;
   state_type z_, v_, velocity_;
   std::vector<PairStiffness> scratch_contacts_;
   ContactSet start_, end_;
@@ -399,6 +433,7 @@ class implicit_euler_stepper {
 };
 
 namespace detail {
+template <NewtonLinearSolver LinearSolver>
 class ImplicitEulerStepping {
  public:
   explicit ImplicitEulerStepping(const IntegratorSettings& s)
@@ -430,6 +465,20 @@ class ImplicitEulerStepping {
   double next_dt() const { return dt_; }
   void set_next_dt(double dt) { dt_ = std::min(dt, settings_.dt_max); }
   const ImplicitEulerStats& stats() const { return stepper_.stats(); }
+  /// The stepper's memory and the last step (the next step travels as next_dt()).
+  SteppingMemory memory() const {
+    SteppingMemory m = stepper_.memory();
+    m.reals.push_back(last_dt_);
+    return m;
+  }
+  /// An empty memory is a fresh start (as after reset()).
+  void recall(SteppingMemory m) {
+    if (m.reals.empty() && m.integers.empty()) return;
+    if (m.reals.empty()) throw std::runtime_error("implicit Euler: malformed stepper memory");
+    last_dt_ = m.reals.back();
+    m.reals.pop_back();
+    stepper_.recall(m);
+  }
 
  private:
   [[noreturn]] void stalled(double t, const char* what) const {
@@ -439,20 +488,27 @@ class ImplicitEulerStepping {
       << "); last rejection: " << stepper_.last_failure();
     throw StepperStalled(s.str());
   }
-  implicit_euler_stepper stepper_;
+  implicit_euler_stepper<LinearSolver> stepper_;
   double dt_;
   IntegratorSettings settings_;
   double last_dt_ = 0.0;
 };
 }  // namespace detail
 
-struct ImplicitEuler {
+/// Implicit Euler with a chosen linear solver for the Newton matrix (jacobian/linear_solvers.hpp).
+template <NewtonLinearSolver LinearSolver>
+struct ImplicitEulerWith {
   static constexpr std::string_view name = "implicit_euler";
   static constexpr bool is_adaptive = true;
   static constexpr int order = 1;
-  using stepping = detail::ImplicitEulerStepping;
+  using linear_solver = LinearSolver;
+  using stepping = detail::ImplicitEulerStepping<LinearSolver>;
 };
 
+/// The default: SimplicialLDLT, the fastest of the solvers measured (docs/implicit.md).
+using ImplicitEuler = ImplicitEulerWith<SimplicialLdltSolver>;
+
 static_assert(IntegratorPolicy<ImplicitEuler>);
+static_assert(RemembersSteps<ImplicitEuler::stepping>);
 
 }  // namespace shearjam

@@ -5,11 +5,13 @@
 #pragma once
 
 #include <concepts>
+#include <cstdint>
 #include <limits>
 #include <shearjam/core/state.hpp>
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace shearjam {
 
@@ -39,6 +41,22 @@ concept DisplacementRated = requires(const Sys& s, const state_type& x, const st
   { s.displacement_rate(x, dxdt) } -> std::convertible_to<double>;
   // the contact relaxation time t_c that bounds a stable explicit step (about 2 t_c / z)
   { s.contact_time() } -> std::convertible_to<double>;
+};
+
+/// What a stepper remembers between steps beyond the state, the time and the next step size (a
+/// predictor, the contact set a step-size controller compares against), as plain numbers a
+/// checkpoint stores byte for byte, so that a resumed run continues bit-identically.
+struct SteppingMemory {
+  std::vector<double> reals;
+  std::vector<std::int64_t> integers;
+};
+
+/// A stepping whose later steps depend on such a memory (the fixed and the odeint-controlled
+/// steppers restart from the state alone and do not model this).
+template <class S>
+concept RemembersSteps = requires(S& s, const S& cs, const SteppingMemory& m) {
+  { cs.memory() } -> std::same_as<SteppingMemory>;
+  s.recall(m);
 };
 
 template <class I>

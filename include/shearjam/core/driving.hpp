@@ -33,6 +33,7 @@ struct Driving {
   double shear_rate = 1.0;  // imposed gammadot (rate, pressure)
   double pressure = 1.0;    // imposed P_ext (pressure)
   double sigma = 0.0;       // imposed shear stress on the top wall (stress)
+  friend bool operator==(const Driving&, const Driving&) = default;
 };
 
 }  // namespace shearjam

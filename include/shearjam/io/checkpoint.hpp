@@ -18,8 +18,9 @@
 
 namespace shearjam {
 
-/// Version 3: ProtocolProgress gained loaded_strain (steady preparation).
-inline constexpr char checkpoint_format_version = 3;
+/// Version 3: ProtocolProgress gained loaded_strain (steady preparation). Version 4: the
+/// stepper memory (SteppingMemory: reals, integers) after the neighbour list.
+inline constexpr char checkpoint_format_version = 4;
 
 class CheckpointWriter {
  public:

@@ -51,11 +51,11 @@ struct Scene {
   double shear_rate = 1e-3;        // rate control; also the first preparation rate
   double pressure = 1.0;           // P_ext of the preparation, the stress unit
   // integration
-  std::string integrator = "euler";  // docs/accuracy.md
-  double tolerance = 1e-6;           // controlled steppers (abs and rel)
-  double dt = 0.0;                   // fixed steppers; 0: 0.2 t_c (docs/accuracy.md)
-  double max_displacement = 0.02;    // capped Euler, in units of <b>
-  double skin = 0.3;                 // Verlet skin in units of <a>
+  std::string integrator = "auto";  // docs/accuracy.md, docs/implicit.md
+  double tolerance = 1e-6;          // controlled steppers (abs and rel)
+  double dt = 0.0;                  // fixed steppers; 0: 0.2 t_c (docs/accuracy.md)
+  double max_displacement = 0.02;   // capped Euler, in units of <b>
+  double skin = 0.3;                // Verlet skin in units of <a>
   // protocol
   // steer: shear at P_ext, then steer the shear rate until phi is reached; steady: shear at
   // P_ext and the imposed shear_rate for preparation_strain and lock H at the phi of that
@@ -81,15 +81,15 @@ struct Scene {
 
   bool stress_sigma_auto() const { return sigma == "auto"; }
   std::string resolved_wall_shape() const { return wall_shape == "same" ? shape : wall_shape; }
-  /// integrator = auto (docs/implicit.md): implicit Euler where it was measured faster than
-  /// explicit Euler at 0.2 t_c with the same observables (drag only, k / P >= 1e3), for the
-  /// variants that have it (discs or ellipses between walls of discs or ellipses); explicit
-  /// Euler (the default) otherwise.
+  /// integrator = auto (the default; docs/implicit.md): implicit Euler where it was measured
+  /// faster than explicit Euler at 0.2 t_c with the same observables (drag only, k / P >= 1e3),
+  /// for the variants that have it (discs or ellipses between walls of discs or ellipses);
+  /// explicit Euler at 0.2 t_c otherwise (lubrication: the semi-implicit stepper it answers to).
   std::string resolved_integrator() const {
     if (integrator != "auto") return integrator;
     auto disc_or_ellipse = [](const std::string& s) { return s == "disc" || s == "ellipse"; };
-    const bool has_implicit = hydrodynamics == "drag" && disc_or_ellipse(shape) &&
-                              disc_or_ellipse(resolved_wall_shape());
+    const bool has_implicit =
+        hydrodynamics == "drag" && disc_or_ellipse(shape) && disc_or_ellipse(resolved_wall_shape());
     return has_implicit && stiffness >= 1e3 ? "implicit_euler" : "euler";
   }
   double resolved_wall_aspect_ratio() const {
@@ -219,7 +219,9 @@ inline const std::vector<KeySpec>& key_specs() {
           {"capped_euler", "euler", "runge_kutta4", "runge_kutta_cash_karp54", "runge_kutta_dopri5",
            "runge_kutta_dopri5_dense", "semi_implicit_euler", "implicit_euler", "auto"}),
       SJ_DOUBLE(tolerance, 0.0, 1e-1, true, "(0, 0.1]", "error tolerance of controlled steppers"),
-      SJ_DOUBLE(dt, 0.0, 1e6, false, "0 (automatic) or > 0", "time step of fixed steppers"),
+      SJ_DOUBLE(dt, 0.0, 1e6, false, "0 (automatic) or > 0",
+                "time step of fixed steppers; 0: 0.2 t_c (t_c = min drag / k); at most 1 t_c for "
+                "euler, 1.39 t_c for runge_kutta4 (checked against the smallest allowed particle)"),
       SJ_DOUBLE(max_displacement, 0.0, 0.5, true, "(0, 0.5]", "capped Euler: step cap / <b>"),
       SJ_DOUBLE(skin, 0.0, 5.0, true, "(0, 5]", "Verlet skin / <a>"),
       SJ_CHOICE(preparation, "steer phi to its target, or lock H after steady shear at shear_rate",

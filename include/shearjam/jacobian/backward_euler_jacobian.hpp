@@ -10,15 +10,15 @@
 //   N: the orientation dependence of D and the derivatives of the affine velocity (non-symmetric,
 //      relative size strain per step; drag_block() of drag_jacobian.hpp has them).
 // This class assembles A (lower triangle) on a sparsity pattern fixed per neighbour-list build
-// (all listed pairs, touching or not), factorises it with Eigen's SimplicialLDLT (fill-reducing
-// ordering computed once per build by analyzePattern), and solves (A + u k^T) x = b by
-// Sherman-Morrison with two solves against the one factorisation; N stays in the residual.
+// (all listed pairs, touching or not), factorises it with the LinearSolver policy
+// (linear_solvers.hpp; default SimplicialLDLT, chosen by measurement; orderings and symbolic work
+// once per build), and solves (A + u k^T) x = b by Sherman-Morrison with two solves against the
+// one factorisation; N stays in the residual.
 // Fixed entries (the wall's under rate control, H under stress control) get a unit diagonal and
 // no coupling, so their correction is zero.
 #pragma once
 
 #include <Eigen/Core>
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
@@ -27,15 +27,18 @@
 #include <shearjam/core/state.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
 #include <shearjam/jacobian/drag_jacobian.hpp>
+#include <shearjam/jacobian/linear_solvers.hpp>
 #include <shearjam/jacobian/wall_coupling.hpp>
 #include <stdexcept>
 #include <vector>
 
 namespace shearjam {
 
+template <NewtonLinearSolver LinearSolver = SimplicialLdltSolver>
 class BackwardEulerMatrix {
  public:
-  using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+  using SparseMatrix = NewtonSparseMatrix;
+  using linear_solver = LinearSolver;
 
   /// Which state entries are unknowns of the step.
   static std::vector<char> free_entries(std::size_t size, const WallCoupling& wc) {
@@ -56,7 +59,7 @@ class BackwardEulerMatrix {
     const std::size_t n = z.size();
     free_ = free_entries(n, wc);
     const long generation = sys.neighbours().generation();
-    if (!solver_.analysed || generation != generation_ || n != size_ || free_ != pattern_free_)
+    if (!solver_.analysed() || generation != generation_ || n != size_ || free_ != pattern_free_)
       build_pattern(sys, n);
     std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
     coupled_ = wc.x_top_free();
@@ -92,21 +95,20 @@ class BackwardEulerMatrix {
   /// Factorises A; false when it is not positive definite (the caller may drop the geometric
   /// stiffness and assemble again).
   bool factorize() {
-    ldlt().factorize(A_);
-    if (ldlt().info() != Eigen::Success) return false;
-    if (!(ldlt().vectorD().minCoeff() > 0.0)) return false;
+    if (!solver_.factorize(A_)) return false;
     if (coupled_) {
-      w_ = ldlt().solve(u_);
+      if (!solver_.solve(u_, w_)) return false;
       denominator_ = 1.0 + k_.dot(w_);
       if (!(std::abs(denominator_) > 1e-12)) return false;
     }
     return true;
   }
 
-  /// Solves (A + u k^T) x = b.
-  void solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
-    x = ldlt().solve(b);
+  /// Solves (A + u k^T) x = b; false when the linear solver did not reach its tolerance.
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    if (!solver_.solve(b, x)) return false;
     if (coupled_) x -= w_ * (k_.dot(x) / denominator_);
+    return true;
   }
 
   /// The contacts of the last assembly (their stiffness and who touches whom).
@@ -142,8 +144,7 @@ class BackwardEulerMatrix {
     A_.resize(static_cast<int>(n), static_cast<int>(n));
     A_.setFromTriplets(t.begin(), t.end());
     A_.makeCompressed();
-    ldlt().analyzePattern(A_);
-    solver_.analysed = true;
+    solver_.analyze(A_);
     generation_ = sys.neighbours().generation();
     size_ = n;
     pattern_free_ = free_;
@@ -160,26 +161,8 @@ class BackwardEulerMatrix {
     return A_.valuePtr()[p - rows];
   }
 
-  using Ldlt = Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower>;
-  /// The factorisation is not copyable: a copy starts a fresh one (and analyses again).
-  struct Solver {
-    std::unique_ptr<Ldlt> ldlt = std::make_unique<Ldlt>();
-    bool analysed = false;
-    Solver() = default;
-    Solver(const Solver&) : ldlt(std::make_unique<Ldlt>()) {}
-    Solver& operator=(const Solver&) {
-      ldlt = std::make_unique<Ldlt>();
-      analysed = false;
-      return *this;
-    }
-    Solver(Solver&&) noexcept = default;
-    Solver& operator=(Solver&&) noexcept = default;
-  };
-  Ldlt& ldlt() { return *solver_.ldlt; }
-  const Ldlt& ldlt() const { return *solver_.ldlt; }
-
   SparseMatrix A_;
-  Solver solver_;
+  LinearSolver solver_;  // a copy starts afresh (not analysed): the pattern is rebuilt
   Eigen::VectorXd u_, k_, w_;
   double denominator_ = 1.0;
   bool coupled_ = false;

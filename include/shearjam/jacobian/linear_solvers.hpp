@@ -1,0 +1,144 @@
+// Linear solvers for the symmetric part A of the backward Euler Newton matrix
+// (backward_euler_jacobian.hpp): A = blockdiag(D_i)/h + K (+ wall entry)/h, units of a drag
+// (force time / length, torque time for the angle rows), positive definite when the step is well
+// posed (the geometric stiffness may make it indefinite; factorize() then says so and the stepper
+// drops that term). Every solver is an Eigen sparse solver behind the same three calls:
+//   analyze(A)       once per sparsity pattern (a neighbour-list build): orderings, symbolic work
+//   factorize(A)     once per Newton iteration; false when A is not positive definite
+//   solve(b, x)      A x = b; false when not solved to the solver's tolerance
+// Which one is the default was chosen by measurement (docs/implicit.md, "Linear solver"):
+//   SimplicialLdltSolver   sparse LDL^T, AMD ordering (the default)
+//   SimplicialLltSolver    sparse Cholesky LL^T, AMD ordering
+//   ConjugateGradientSolver<Preconditioner>  preconditioned CG (IncompleteCholesky or Diagonal),
+//                          relative residual 1e-10; no factorisation, so it cannot prove A
+//                          positive definite (factorize() fails only when the preconditioner does)
+#pragma once
+
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+#include <concepts>
+#include <memory>
+#include <string_view>
+
+namespace shearjam {
+
+using NewtonSparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+/// What BackwardEulerMatrix needs of a linear solver for A (lower triangle stored).
+template <class S>
+concept NewtonLinearSolver = std::default_initializable<S> && std::copy_constructible<S> &&
+    requires(S& s, const S& cs, const NewtonSparseMatrix& A, const Eigen::VectorXd& b,
+             Eigen::VectorXd& x) {
+  { S::name } -> std::convertible_to<std::string_view>;
+  s.analyze(A);
+  { cs.analysed() } -> std::same_as<bool>;
+  { s.factorize(A) } -> std::same_as<bool>;
+  { cs.solve(b, x) } -> std::same_as<bool>;
+};
+
+namespace detail {
+/// An Eigen solver object (not copyable) held so that a copy starts afresh, not analysed.
+template <class EigenSolver>
+class FreshOnCopy {
+ public:
+  FreshOnCopy() = default;
+  FreshOnCopy(const FreshOnCopy&) : p_(std::make_unique<EigenSolver>()) {}
+  FreshOnCopy& operator=(const FreshOnCopy&) {
+    p_ = std::make_unique<EigenSolver>();
+    analysed = false;
+    return *this;
+  }
+  FreshOnCopy(FreshOnCopy&&) noexcept = default;
+  FreshOnCopy& operator=(FreshOnCopy&&) noexcept = default;
+  EigenSolver* operator->() const { return p_.get(); }
+  EigenSolver& operator*() const { return *p_; }
+  bool analysed = false;
+
+ private:
+  std::unique_ptr<EigenSolver> p_ = std::make_unique<EigenSolver>();
+};
+}  // namespace detail
+
+/// Sparse LDL^T (Eigen::SimplicialLDLT, AMD ordering). Positive definite <=> every D > 0.
+class SimplicialLdltSolver {
+ public:
+  static constexpr std::string_view name = "ldlt";
+  void analyze(const NewtonSparseMatrix& A) {
+    s_->analyzePattern(A);
+    s_.analysed = true;
+  }
+  bool analysed() const { return s_.analysed; }
+  bool factorize(const NewtonSparseMatrix& A) {
+    s_->factorize(A);
+    return s_->info() == Eigen::Success && s_->vectorD().minCoeff() > 0.0;
+  }
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    x = s_->solve(b);
+    return true;
+  }
+
+ private:
+  detail::FreshOnCopy<Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower>> s_;
+};
+
+/// Sparse Cholesky LL^T (Eigen::SimplicialLLT, AMD ordering); fails on a non-positive pivot.
+class SimplicialLltSolver {
+ public:
+  static constexpr std::string_view name = "llt";
+  void analyze(const NewtonSparseMatrix& A) {
+    s_->analyzePattern(A);
+    s_.analysed = true;
+  }
+  bool analysed() const { return s_.analysed; }
+  bool factorize(const NewtonSparseMatrix& A) {
+    s_->factorize(A);
+    return s_->info() == Eigen::Success;
+  }
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    x = s_->solve(b);
+    return true;
+  }
+
+ private:
+  detail::FreshOnCopy<Eigen::SimplicialLLT<NewtonSparseMatrix, Eigen::Lower>> s_;
+};
+
+/// Preconditioned conjugate gradients on the lower triangle, relative residual 1e-10.
+template <class Preconditioner>
+class ConjugateGradientSolver {
+ public:
+  static constexpr double tolerance = 1e-10;
+  static constexpr std::string_view name =
+      std::is_same_v<Preconditioner, Eigen::DiagonalPreconditioner<double>> ? "cg_diagonal"
+                                                                            : "cg_ichol";
+  void analyze(const NewtonSparseMatrix& A) {
+    s_->setTolerance(tolerance);
+    s_->analyzePattern(A);
+    s_.analysed = true;
+  }
+  bool analysed() const { return s_.analysed; }
+  bool factorize(const NewtonSparseMatrix& A) {
+    s_->factorize(A);
+    return s_->info() == Eigen::Success;
+  }
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    x = s_->solve(b);
+    return s_->info() == Eigen::Success;
+  }
+
+ private:
+  detail::FreshOnCopy<Eigen::ConjugateGradient<NewtonSparseMatrix, Eigen::Lower, Preconditioner>>
+      s_;
+};
+
+using CgIncompleteCholeskySolver = ConjugateGradientSolver<
+    Eigen::IncompleteCholesky<double, Eigen::Lower, Eigen::AMDOrdering<int>>>;
+using CgDiagonalSolver = ConjugateGradientSolver<Eigen::DiagonalPreconditioner<double>>;
+
+static_assert(NewtonLinearSolver<SimplicialLdltSolver>);
+static_assert(NewtonLinearSolver<SimplicialLltSolver>);
+static_assert(NewtonLinearSolver<CgIncompleteCholeskySolver>);
+static_assert(NewtonLinearSolver<CgDiagonalSolver>);
+
+}  // namespace shearjam
