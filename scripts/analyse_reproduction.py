@@ -181,6 +181,13 @@ def fit_jamming(Js, phis, Zs):
     return out
 
 
+def num(v, spec):
+    """A number for a table or CSV cell; a missing value (NaN) is an empty cell, never 'nan'."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return ""
+    return format(v, spec)
+
+
 def fmt(m, se, digits=3):
     if not math.isfinite(m):
         return "-"
@@ -259,7 +266,7 @@ def main(argv):
         w = csv.writer(f)
         w.writerow(scalar_keys)
         for r in sorted(rows, key=lambda r: (r["alpha"], -r["J"], r["run"])):
-            w.writerow([f"{r[k]:.6g}" if isinstance(r[k], float) else r[k] for k in scalar_keys])
+            w.writerow([num(r[k], ".6g") if isinstance(r[k], float) else r[k] for k in scalar_keys])
 
     # ---- points: (alpha, J)
     groups = {}
@@ -282,9 +289,10 @@ def main(argv):
         w.writerow(["variant", "alpha", "points", "phi_c", "phi_c_se", "Z_c", "Z_c_se", "phi_c_free_beta",
                     "beta"])
         for (alpha, variant), j in jam.items():
-            w.writerow([variant, alpha, j["points"], f"{j['phi_c']:.5f}", f"{j['phi_c_se']:.5f}",
-                        f"{j['Z_c']:.4f}", f"{j['Z_c_se']:.4f}",
-                        f"{j.get('phi_c_free', float('nan')):.5f}", f"{j.get('beta_free', float('nan')):.3f}"])
+            w.writerow([variant, alpha, j["points"], num(j["phi_c"], ".5f"), num(j["phi_c_se"], ".5f"),
+                        num(j["Z_c"], ".4f"), num(j["Z_c_se"], ".4f"),
+                        num(j.get("phi_c_free", float("nan")), ".5f"),
+                        num(j.get("beta_free", float("nan")), ".3f")])
 
     point_cols = ["variant", "alpha", "J", "n", "phi", "phi_se", "delta_phi", "Z_steady", "Z_steady_se",
                   "mu", "mu_se", "theta", "theta_se", "S2", "S2_se", "arrested_after",
@@ -317,7 +325,7 @@ def main(argv):
         w = csv.writer(f)
         w.writerow(point_cols)
         for row in table:
-            w.writerow([f"{row[c]:.6g}" if isinstance(row[c], float) else row[c]
+            w.writerow([num(row[c], ".6g") if isinstance(row[c], float) else row[c]
                         for c in point_cols])
 
     # ---- Markdown on stdout
@@ -328,12 +336,12 @@ def main(argv):
     print("|" + "---|" * 17)
     for row in table:
         print(f"| {row['variant']} | {row['alpha']:g} | {row['J']:g} | {row['n']} | {fmt(row['phi'], row['phi_se'], 4)} "
-              f"| {row['delta_phi']:.4f} | {fmt(row['Z_steady'], row['Z_steady_se'], 2)} "
+              f"| {num(row['delta_phi'], '.4f') or '-'} | {fmt(row['Z_steady'], row['Z_steady_se'], 2)} "
               f"| {fmt(row['mu'], row['mu_se'], 3)} | {fmt(row['theta'], row['theta_se'], 1)} "
               f"| {fmt(row['S2'], row['S2_se'], 3)} | {row['arrested_after']} "
               f"| {row['arrested_before']} | {fmt(row['arrest_strain'], row['arrest_strain_se'], 2)} "
-              f"| {row['min_S2_after']:.2f} | {fmt(row['peak_P_ratio'], row['peak_P_ratio_se'], 2)} "
-              f"| {row['final_Z_arrested']:.2f} | {row['second_flowing']} |")
+              f"| {num(row['min_S2_after'], '.2f') or '-'} | {fmt(row['peak_P_ratio'], row['peak_P_ratio_se'], 2)} "
+              f"| {num(row['final_Z_arrested'], '.2f') or '-'} | {row['second_flowing']} |")
     print("\n| variant | alpha | J points | phi_c (fit in sqrt J) | Z_c (fit in sqrt J) | phi_c (free exponent) |")
     print("|---|---|---|---|---|---|")
     for (alpha, variant), j in jam.items():

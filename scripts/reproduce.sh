@@ -2,8 +2,11 @@
 # Reproduces the directional shear-jamming study (docs/results.md) with one command.
 #
 #   scripts/reproduce.sh --quick [--output DIR]   the scaled-down version docs/results.md reports:
-#                                                 100 particles, 2-3 realizations per point,
-#                                                 about 1.5 h on 2 cores
+#                                                 100 particles, 2-4 realizations per point,
+#                                                 under an hour on 2 cores (docs/results.md)
+#   scripts/reproduce.sh --quick --lubrication    adds Fig. S3 at the quick scale (lubrication
+#                                                 on, one J, 3 realizations: about an hour of
+#                                                 CPU more, docs/results.md)
 #   scripts/reproduce.sh [--output DIR] [sweep engine options, e.g. --engine slurm]
 #                                                 the paper's scale: 900 particles, ten
 #                                                 realizations, 10 + 10 strain (days of CPU:
@@ -16,13 +19,15 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mode=full
+lubrication=0
 out=""
 engine_args=()
 while (($#)); do
   case "$1" in
     --quick) mode=quick ;;
+    --lubrication) lubrication=1 ;;
     --output) out="$2"; shift ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) engine_args+=("$1") ;;
   esac
   shift
@@ -31,6 +36,8 @@ done
 studies=examples/studies/reproduction
 if [ "$mode" = quick ]; then
   list=(alpha3 alpha3_explicit alpha204 alpha1 walls_disc walls_ellipse)
+  # the lubricated study is the slowest: first, so that it does not run alone at the end
+  [ "$lubrication" = 1 ] && list=(lubrication "${list[@]}")
 else
   list=(alpha3 alpha1 alpha204 walls_disc walls_ellipse lubrication)
 fi

@@ -131,6 +131,13 @@ def main(argv):
                     "phi_of_J.png"):
             path = os.path.join(out, png)
             check(os.path.exists(path) and os.path.getsize(path) > 5000, f"missing figure {png}")
+        # No NaN is ever written out: a missing value is an empty CSV cell or '-' in a table
+        # (the synthetic sweep has points without arrests, so missing values do occur).
+        import re
+        for name in sorted(os.listdir(out)) + ["(stdout)"]:
+            if name.endswith(".csv") or name == "(stdout)":
+                text = res.stdout if name == "(stdout)" else open(os.path.join(out, name)).read()
+                check(not re.search(r"\b(nan|inf)\b", text, re.IGNORECASE), f"NaN or inf in {name}")
         if failures:
             print("FAIL:\n  " + "\n  ".join(failures))
             print(res.stdout)

@@ -45,8 +45,9 @@ TYPED_TEST(RoughWallLayer, NeighboursTouchOrOverlapSoNoParticlePassesBetweenThem
       if (g_old.signed_distance > 1e-3) ++tilted_pairs;
     }
   }
-  if constexpr (!std::is_same_v<TypeParam, Disc>)
+  if constexpr (!std::is_same_v<TypeParam, Disc>) {
     EXPECT_GT(tilted_pairs, 100) << "the test layers should include pairs the old rule left open";
+  }
 }
 
 TYPED_TEST(RoughWallLayer, TouchingDistanceSeparatesOverlapFromGap) {
@@ -65,7 +66,9 @@ TYPED_TEST(RoughWallLayer, TouchingDistanceSeparatesOverlapFromGap) {
               0.0);
     EXPECT_GT(contact(p.shape, pp, q.shape, Pose(Vec2{d + eps, 0.0}, q.theta)).signed_distance,
               0.0);
-    if constexpr (std::is_same_v<TypeParam, Disc>) EXPECT_NEAR(d, 0.5 * (a + b), 1e-12);
+    if constexpr (std::is_same_v<TypeParam, Disc>) {
+      EXPECT_NEAR(d, 0.5 * (a + b), 1e-12);
+    }
   }
 }
 
