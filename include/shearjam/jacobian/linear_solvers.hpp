@@ -60,48 +60,46 @@ class FreshOnCopy {
 };
 }  // namespace detail
 
-/// Sparse LDL^T (Eigen::SimplicialLDLT, AMD ordering). Positive definite <=> every D > 0.
-class SimplicialLdltSolver {
+namespace detail {
+/// What the two simplicial factorisations share: symbolic analysis once per pattern, a solve.
+template <class EigenSolver>
+class SimplicialSolverBase {
  public:
-  static constexpr std::string_view name = "ldlt";
   void analyze(const NewtonSparseMatrix& A) {
     s_->analyzePattern(A);
     s_.analysed = true;
   }
   bool analysed() const { return s_.analysed; }
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    x = s_->solve(b);
+    return true;
+  }
+
+ protected:
+  FreshOnCopy<EigenSolver> s_;
+};
+}  // namespace detail
+
+/// Sparse LDL^T (Eigen::SimplicialLDLT, AMD ordering). Positive definite <=> every D > 0.
+class SimplicialLdltSolver
+    : public detail::SimplicialSolverBase<Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower>> {
+ public:
+  static constexpr std::string_view name = "ldlt";
   bool factorize(const NewtonSparseMatrix& A) {
     s_->factorize(A);
     return s_->info() == Eigen::Success && s_->vectorD().minCoeff() > 0.0;
   }
-  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
-    x = s_->solve(b);
-    return true;
-  }
-
- private:
-  detail::FreshOnCopy<Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower>> s_;
 };
 
 /// Sparse Cholesky LL^T (Eigen::SimplicialLLT, AMD ordering); fails on a non-positive pivot.
-class SimplicialLltSolver {
+class SimplicialLltSolver
+    : public detail::SimplicialSolverBase<Eigen::SimplicialLLT<NewtonSparseMatrix, Eigen::Lower>> {
  public:
   static constexpr std::string_view name = "llt";
-  void analyze(const NewtonSparseMatrix& A) {
-    s_->analyzePattern(A);
-    s_.analysed = true;
-  }
-  bool analysed() const { return s_.analysed; }
   bool factorize(const NewtonSparseMatrix& A) {
     s_->factorize(A);
     return s_->info() == Eigen::Success;
   }
-  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
-    x = s_->solve(b);
-    return true;
-  }
-
- private:
-  detail::FreshOnCopy<Eigen::SimplicialLLT<NewtonSparseMatrix, Eigen::Lower>> s_;
 };
 
 /// Preconditioned conjugate gradients on the lower triangle, relative residual 1e-10.
