@@ -38,19 +38,20 @@ done
 # Killed (SIGKILL) after its first checkpoint and resumed: the same outputs, bit for bit.
 # sigma = 0.5 P keeps the forward phase flowing (at the prepared state's sigma this tiny packing
 # arrests at once, and an arrested state continues identically with or without the memory).
+# A forward phase of 4 strain, so that the kill lands inside it even on a fast machine.
 long=("${tiny[@]}" --set shape=ellipse --set aspect_ratio=2 --set checkpoint_every=0.2
-      --set sigma=0.5)
+      --set sigma=0.5 --set strain_before_reversal=4)
 "$app" run "${long[@]}" --output "$work/whole" --quiet || fail "uninterrupted implicit run"
 "$app" run "${long[@]}" --output "$work/killed" --quiet &
 pid=$!
 # Killed inside the forward phase (a checkpoint is written on its first row), where the stepper
 # memory matters: the preparation's steering restarts the stepper at every interval anyway.
 ts="$work/killed/realization_000/timeseries.csv"
-for _ in $(seq 1 600); do
+for _ in $(seq 1 3000); do
   [ -f "$ts" ] && [ "$(wc -l < "$ts")" -ge 4 ] && break
-  sleep 0.05
+  sleep 0.01
 done
-sleep 0.3
+sleep 0.3  # past the next timed checkpoint (every 0.2 s), later in the phase
 kill -KILL $pid 2>/dev/null
 wait $pid 2>/dev/null
 [ -f "$work/killed/realization_000/checkpoint.bin" ] || fail "no checkpoint to resume from"
