@@ -46,6 +46,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "support/block_mean.hpp"
 
 namespace sj = shearjam;
 
@@ -91,22 +92,9 @@ sj::IntegratorSettings implicit_settings(const Scene& sc, double cap) {
   return is;
 }
 
+/// Block-averaged mean and standard error (bench/support/block_mean.hpp); {NAN, NAN} when short.
 std::pair<double, double> block_mean(const std::vector<double>& v) {
-  const int blocks = 10;
-  if (v.size() < static_cast<std::size_t>(2 * blocks)) return {NAN, NAN};
-  const std::size_t per = v.size() / blocks;
-  std::vector<double> m(blocks, 0.0);
-  for (int b = 0; b < blocks; ++b) {
-    for (std::size_t k = 0; k < per; ++k) m[b] += v[b * per + k];
-    m[b] /= static_cast<double>(per);
-  }
-  double mean = 0.0;
-  for (double x : m) mean += x;
-  mean /= blocks;
-  double var = 0.0;
-  for (double x : m) var += (x - mean) * (x - mean);
-  var /= (blocks - 1);
-  return {mean, std::sqrt(var / blocks)};
+  return shearjam::bench::block_mean(v, {NAN, NAN});
 }
 
 struct Outcome {
