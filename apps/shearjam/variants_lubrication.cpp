@@ -1,9 +1,10 @@
 // Lubricated variants (SI "Effect of lubrication forces", Fig. S3, and the wall-roughness study
 // with lubrication): Newtonian dynamics with particle mass at the scene's Stokes number, drag plus
 // lubrication, the semi-implicit Euler stepper. It answers to integrator = semi_implicit_euler and
-// to the default integrator = capped_euler (the same displacement-capped first-order step, with
-// the drag and lubrication resistance implicit), so that hydrodynamics = lubrication is a
-// one-key change of a default scene.
+// to the first-order names euler (what the default integrator = auto resolves to with
+// lubrication) and capped_euler (the same displacement-capped first-order step, with the drag and
+// lubrication resistance implicit), so that hydrodynamics = lubrication is a one-key change of a
+// default scene.
 #include "make_variant.hpp"
 
 namespace shearjam::app {
