@@ -5,6 +5,8 @@
 // forces and torques against central differences of U = k delta^2 / 2; warm starts.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -424,6 +426,64 @@ TYPED_TEST(ContactGeometryOracle, ForcesAndTorquesAreMinusTheEnergyGradient) {
           << c.pj.theta;
   }
   EXPECT_GE(tested, 250);
+}
+
+// ---- the overlap-only entry point of the hosts -------------------------------------------------
+
+/// Same bits: a pair call that the hosts make instead of contact() must not change a result.
+bool same_contact(const ContactGeometry& a, const ContactGeometry& b) {
+  const double x[] = {a.signed_distance,   a.normal.x(),  a.normal.y(),  a.contact_point.x(),
+                      a.contact_point.y(), a.point_i.x(), a.point_i.y(), a.point_j.x(),
+                      a.point_j.y(),       a.radius_i,    a.radius_j};
+  const double y[] = {b.signed_distance,   b.normal.x(),  b.normal.y(),  b.contact_point.x(),
+                      b.contact_point.y(), b.point_i.x(), b.point_i.y(), b.point_j.x(),
+                      b.point_j.y(),       b.radius_i,    b.radius_j};
+  return std::memcmp(x, y, sizeof x) == 0;
+}
+bool same_warm(const WarmStart& a, const WarmStart& b) {
+  return a.valid == b.valid && std::memcmp(&a.nx, &b.nx, sizeof a.nx) == 0 &&
+         std::memcmp(&a.ny, &b.ny, sizeof a.ny) == 0;
+}
+
+TYPED_TEST(ContactGeometryOracle, OverlapOnlyCallsGiveTheFullContactAndWarmStartBitForBit) {
+  // contact_if_overlapping (what the force hosts call) against contact(), both argument orders,
+  // cold and along warm-started trajectories that go in and out of contact.
+  using Cf = typename TestFixture::C;
+  int overlapping = 0, apart = 0;
+  for (int traj = 0; traj < 400; ++traj) {
+    const Cf c0 = this->random_config();
+    const Vec2 amp{this->uniform(-0.2, 0.2), this->uniform(-0.2, 0.2)};
+    WarmStart full_ij, fast_ij, full_ji, fast_ji;
+    for (int step = 0; step < 40; ++step) {
+      Cf c = c0;
+      c.pj.centre += amp * std::sin(0.1 * step);
+      c.pj.set_theta(c0.pj.theta + 0.3 * std::sin(0.07 * step));
+      const bool cold = step == 0;
+      const ContactGeometry g = contact(c.si, c.pi, c.sj, c.pj, cold ? nullptr : &full_ij);
+      ContactGeometry h;
+      const bool touching =
+          contact_if_overlapping(c.si, c.pi, c.sj, c.pj, cold ? nullptr : &fast_ij, h);
+      ASSERT_EQ(touching, g.signed_distance < 0.0) << "trajectory " << traj << " step " << step;
+      if (touching) {
+        ASSERT_TRUE(same_contact(g, h)) << "trajectory " << traj << " step " << step;
+        ++overlapping;
+      } else {
+        ++apart;
+      }
+      ASSERT_TRUE(same_warm(full_ij, fast_ij)) << "trajectory " << traj << " step " << step;
+      const ContactGeometry gr = contact(c.sj, c.pj, c.si, c.pi, cold ? nullptr : &full_ji);
+      ContactGeometry hr;
+      const bool touching_r =
+          contact_if_overlapping(c.sj, c.pj, c.si, c.pi, cold ? nullptr : &fast_ji, hr);
+      ASSERT_EQ(touching_r, gr.signed_distance < 0.0);
+      if (touching_r) {
+        ASSERT_TRUE(same_contact(gr, hr)) << "reversed, trajectory " << traj;
+      }
+      ASSERT_TRUE(same_warm(full_ji, fast_ji)) << "reversed, trajectory " << traj;
+    }
+  }
+  EXPECT_GT(overlapping, 1000);
+  EXPECT_GT(apart, 1000);
 }
 
 // ---- warm starts -------------------------------------------------------------------------------

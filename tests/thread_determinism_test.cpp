@@ -51,7 +51,7 @@ auto dense_scene(Control control) {
 
 template <class T>
 class ThreadCount : public ::testing::Test {};
-using Shapes = ::testing::Types<Disc, Ellipse>;
+using Shapes = ::testing::Types<Disc, Spherocylinder, Ellipse>;
 TYPED_TEST_SUITE(ThreadCount, Shapes);
 
 TYPED_TEST(ThreadCount, TheRightHandSideIsBitIdenticalForAnyNumberOfThreads) {
@@ -100,9 +100,16 @@ TYPED_TEST(ThreadCount, AStressControlledRunIsBitIdenticalForAnyNumberOfThreads)
   }
 }
 
-TEST(ThreadCount, TheSumsMatchAPlainSerialLoopOverThePairs) {
-  // The deferred contributions really land: the forces equal a direct loop over the list.
-  auto sim = dense_scene<Ellipse>(Control::rate);
+template <class T>
+class PairLoop : public ::testing::Test {};
+using AllShapes = ::testing::Types<Disc, Spherocylinder, Ellipse>;
+TYPED_TEST_SUITE(PairLoop, AllShapes);
+
+TYPED_TEST(PairLoop, TheSumsMatchAPlainSerialLoopOfContactCallsOverThePairs) {
+  // The deferred contributions of two threads really land, and the host's shortcuts (the inline
+  // disc-disc closed form, the overlap-only calls, the separation certificate) change no force:
+  // the forces equal a direct loop of contact() over the list.
+  auto sim = dense_scene<TypeParam>(Control::rate);
   sim.advance_to(0.05);
   auto sys = sim.system();
   sys.set_threads(2, 0);
@@ -111,7 +118,7 @@ TEST(ThreadCount, TheSumsMatchAPlainSerialLoopOverThePairs) {
   sys.evaluate(sim.state(), dxdt, 0.0);
   auto forces = sys.contact_forces();
   const std::int32_t n = sys.particle_count();
-  std::vector<double> fx(n, 0.0), fy(n, 0.0);
+  std::vector<double> fx(n, 0.0), fy(n, 0.0), torque(n, 0.0);
   const auto& shapes = sys.particles().shape;
   forces.visit_pairs(
       shapes, sim.state(), 0.0,
@@ -122,17 +129,29 @@ TEST(ThreadCount, TheSumsMatchAPlainSerialLoopOverThePairs) {
         const Vec2 f = sys.contact_law().force(-g.signed_distance) * g.normal;
         fx[p.i] -= f.x();
         fy[p.i] -= f.y();
+        torque[p.i] -= cross(g.contact_point - pi.centre, f);
         if (!wall) {
           fx[p.j] += f.x();
           fy[p.j] += f.y();
+          torque[p.j] += cross(g.contact_point - pj.centre, f);
         }
       });
-  double scale = 0.0;
-  for (std::int32_t i = 0; i < n; ++i) scale = std::max(scale, std::abs(fx[i]));
+  double scale = 0.0, torque_scale = 0.0;
+  for (std::int32_t i = 0; i < n; ++i) {
+    scale = std::max(scale, std::abs(fx[i]));
+    torque_scale = std::max(torque_scale, std::abs(torque[i]));
+  }
   ASSERT_GT(scale, 0.0);
+  if (TypeParam::has_orientation) {
+    ASSERT_GT(torque_scale, 0.0);
+  }
   for (std::int32_t i = 0; i < n; ++i) {
     EXPECT_NEAR(sys.contact_forces().fx()[i], fx[i], 1e-9 * scale) << i;
     EXPECT_NEAR(sys.contact_forces().fy()[i], fy[i], 1e-9 * scale) << i;
+    if (TypeParam::has_orientation)
+      EXPECT_NEAR(sys.contact_forces().torque()[i], torque[i], 1e-9 * torque_scale) << i;
+    else
+      EXPECT_EQ(sys.contact_forces().torque()[i], 0.0) << i;
   }
 }
 

@@ -173,9 +173,12 @@ class NewtonianSystem {
     evaluate(x, dxdt, t);
   }
 
+  /// The state is checked before a rebuild reads it; a step without a rebuild leaves the check
+  /// to the next evaluation (which makes it before any geometry).
   bool refresh_neighbours(const state_type& x) {
-    check_state(x, record_.time);
-    return forces_.refresh_neighbours(x);
+    if (!forces_.needs_rebuild(x)) return false;
+    force_rebuild(x);
+    return true;
   }
   void force_rebuild(const state_type& x) {
     check_state(x, record_.time);

@@ -100,9 +100,12 @@ class OverdampedSystem {
 
   /// Rebuild the neighbour list if any body moved more than skin / 2 since the last build.
   /// Called by the integration driver between steps only. Returns true when it rebuilt.
+  /// The state is checked before a rebuild reads it; a step without a rebuild leaves the check
+  /// to the next evaluation (which makes it before any geometry).
   bool refresh_neighbours(const state_type& x) {
-    check_state(x, record_.time);
-    return forces_.refresh_neighbours(x);
+    if (!forces_.needs_rebuild(x)) return false;
+    force_rebuild(x);
+    return true;
   }
   void force_rebuild(const state_type& x) {
     check_state(x, record_.time);
@@ -292,8 +295,16 @@ class OverdampedSystem {
     return d;
   }
 
+  /// Throws NumericalError at the first non-finite entry of x. The pass that finds none is
+  /// shared between the threads (v * 0 is 0 for finite v, NaN otherwise; max is exact).
   void check_state(const state_type& x, double t) const {
-    check_state_finite(x, static_cast<std::size_t>(n_), x.size(), t);
+    const double bad = forces_.parallel_max(n_, [&](std::int32_t i) {
+      return (x[3 * i] * 0.0 + x[3 * i + 1] * 0.0) + x[3 * i + 2] * 0.0 == 0.0 ? 0.0 : 1.0;
+    });
+    double walls = 0.0;
+    for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) walls += x[k] * 0.0;
+    if (bad == 0.0 && walls == 0.0) return;
+    check_state_finite(x, static_cast<std::size_t>(n_), x.size(), t);  // names the entry
   }
 
   void check_finite(const state_type& dxdt, double t) const {

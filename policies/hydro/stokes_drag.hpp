@@ -54,6 +54,11 @@ class StokesDrag {
     double zeta_Ma = 0.0;  // 4 pi eta_f a b c_Ma: vorticity coupling, weight of e_x^2
     double zeta_Mb = 0.0;  // 4 pi eta_f a b c_Mb: vorticity coupling, weight of e_y^2
     double zeta_Mr = 0.0;  // 4 pi eta_f a b c_Mr: rotation
+    // Their reciprocals, the mobilities (computed once: the right-hand side multiplies instead
+    // of dividing, a division costing several multiplications' time per particle and step).
+    double mobility_a = 0.0;  // 1 / zeta_a
+    double mobility_b = 0.0;  // 1 / zeta_b
+    double mobility_r = 0.0;  // 1 / zeta_Mr
   };
 
   /// The drag tensors: f_visc = -translational (u - u_f), and the rotational drag zeta_Mr.
@@ -89,7 +94,7 @@ class StokesDrag {
   /// Angular velocity of a torque-free particle with orientation e (Jeffery's orbit).
   static double jeffery_rate(const particle_constants& k, const Vec2& e, double gammadot) {
     return fluid_angular_velocity(gammadot) *
-           (k.zeta_Ma * e.x() * e.x() + k.zeta_Mb * e.y() * e.y()) / k.zeta_Mr;
+           (k.zeta_Ma * e.x() * e.x() + k.zeta_Mb * e.y() * e.y()) * k.mobility_r;
   }
 
   /// D = zeta_a e e^T + zeta_b e_perp e_perp^T and the rotational drag zeta_Mr.
@@ -124,17 +129,24 @@ class StokesDrag {
   static BodyVelocity mobility(const particle_constants& k, const Vec2& F, double T, const Vec2& e,
                                const Vec2& u_f, double gammadot) {
     const Vec2 n = perp(e);
-    return {u_f + (F.dot(e) / k.zeta_a) * e + (F.dot(n) / k.zeta_b) * n,
-            jeffery_rate(k, e, gammadot) + T / k.zeta_Mr};
+    const double along = F.dot(e) * k.mobility_a, across = F.dot(n) * k.mobility_b;
+    // Component by component (see the disc case below for why).
+    return {Vec2{(u_f.x() + along * e.x()) + across * n.x(),
+                 (u_f.y() + along * e.y()) + across * n.y()},
+            jeffery_rate(k, e, gammadot) + T * k.mobility_r};
   }
 
   /// The same with the shape known at compile time; a disc does no orientation work (its
   /// orientation argument is ignored) and turns at exactly -gammadot/2 + T / zeta_Mr.
+  /// (Both multiply by the stored mobilities 1 / zeta: within half an ulp of the quotient.)
   template <ShapePolicy S>
   static BodyVelocity mobility(const particle_constants& k, const Vec2& F, double T, const Vec2& e,
                                const Vec2& u_f, double gammadot) {
     if constexpr (!S::has_orientation) {
-      return {u_f + F / k.zeta_a, fluid_angular_velocity(gammadot) + T / k.zeta_Mr};
+      // Component by component: u_f is often built from two scalars just before, and a packed
+      // read of it would wait for both stores (a store-forwarding stall per particle).
+      return {Vec2{u_f.x() + F.x() * k.mobility_a, u_f.y() + F.y() * k.mobility_a},
+              fluid_angular_velocity(gammadot) + T * k.mobility_r};
     } else {
       return mobility(k, F, T, e, u_f, gammadot);
     }
@@ -158,7 +170,11 @@ class StokesDrag {
   particle_constants from_coefficients(double a, double b, const DragCoefficients& c) const {
     const double t = 3.0 * pi * p_.eta_f * a;
     const double r = 4.0 * pi * p_.eta_f * a * b;
-    return {t * c.fa, t * c.fb, r * c.Ma, r * c.Mb, r * c.Mr};
+    particle_constants k{t * c.fa, t * c.fb, r * c.Ma, r * c.Mb, r * c.Mr};
+    k.mobility_a = 1.0 / k.zeta_a;
+    k.mobility_b = 1.0 / k.zeta_b;
+    k.mobility_r = 1.0 / k.zeta_Mr;
+    return k;
   }
 
   params p_{};

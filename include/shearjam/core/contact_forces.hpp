@@ -155,6 +155,9 @@ class ContactForceField {
   using wall_shape_type = typename Boundary::wall_shape;
   static constexpr bool has_walls = Boundary::has_walls;
   static constexpr bool contact_torques = Shape::has_orientation;
+  /// Every pair is disc-disc: the pair loop evaluates the closed form inline.
+  static constexpr bool disc_pairs =
+      std::same_as<Shape, Disc> && std::same_as<wall_shape_type, Disc>;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
   static constexpr std::size_t block_pairs = 256;
 
@@ -241,13 +244,19 @@ class ContactForceField {
   /// Rebuild the list if any body moved more than skin / 2 since the last build. Between steps
   /// only, never inside a stepper stage. Returns true when it rebuilt.
   bool refresh_neighbours(const state_type& x) {
+    if (!needs_rebuild(x)) return false;
+    force_rebuild(x);
+    return true;
+  }
+  /// Whether refresh_neighbours(x) would rebuild. A non-finite centre never asks for a rebuild
+  /// (its displacement compares false), so a host that checks the state before every rebuild
+  /// and every evaluation keeps NaN out of the cell list without a pass of its own per step.
+  bool needs_rebuild(const state_type& x) {
     const auto& rx = neighbours_.reference_x();
     const auto& ry = neighbours_.reference_y();
     if (rx.size() != static_cast<std::size_t>(n_ + n_bottom_ + n_top_) ||
-        neighbours_.skin() != skin_) {
-      force_rebuild(x);
+        neighbours_.skin() != skin_)
       return true;
-    }
     double d2 = parallel_max(n_, [&](std::int32_t i) {
       const double dx = x[3 * i] - rx[i], dy = x[3 * i + 1] - ry[i];
       return dx * dx + dy * dy;
@@ -257,9 +266,7 @@ class ContactForceField {
       const double dx = c.x() - rx[n_ + w], dy = c.y() - ry[n_ + w];
       d2 = std::max(d2, dx * dx + dy * dy);
     }
-    if (!(2.0 * std::sqrt(d2) > skin_)) return false;
-    force_rebuild(x);
-    return true;
+    return 2.0 * std::sqrt(d2) > skin_;
   }
   void force_rebuild(const state_type& x) {
     body_positions(x);
@@ -545,7 +552,20 @@ class ContactForceField {
         Deferred* out =
             (Deferring && mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
         if (Deferring && out) *out = Deferred{};
-        if (dx * dx + dy * dy >= reach * reach) continue;  // bounding circles apart
+        const double d2 = dx * dx + dy * dy;
+        if (d2 >= reach * reach) continue;  // bounding circles apart
+        if constexpr (disc_pairs) {
+          // Discs (geometry/disc_disc.hpp, the same operations): s = |r| - r_a - r_b with the
+          // ranked radii, n = r / |r|. No shape, pair record or warm start is touched (a disc's
+          // warm start is read only for concentric discs, which take the general path below).
+          const double dist = std::sqrt(d2);
+          if (dist > 0.0) {
+            const double delta = -((dist - radius[slot.a]) - radius[slot.b]);
+            const Vec2 f = law_.force(delta) * Vec2{dx / dist, dy / dist};  // force on j
+            add_contact(s, slot, mask, out, delta, f, 0.0, 0.0);
+            continue;
+          }
+        }
         Pose pose_b;  // the image of b nearest to a, built in registers (no partial store)
         pose_b.centre = Vec2{image_b.centre.x() - shift, image_b.centre.y()};
         pose_b.theta = image_b.theta;
@@ -562,10 +582,12 @@ class ContactForceField {
                                                  pair.warm))
             continue;
         }
-        const ContactGeometry g =
-            wall ? contact(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_], pose_b, &pair.warm)
-                 : contact(shapes[pair.i], pose_a, shapes[pair.j], pose_b, &pair.warm);
-        if (g.signed_distance >= 0.0) continue;
+        ContactGeometry g;
+        if (!(wall ? contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_],
+                                            pose_b, &pair.warm, g)
+                   : contact_if_overlapping(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
+                                            &pair.warm, g)))
+          continue;
         const double delta = -g.signed_distance;
         const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
         double ta = 0.0, tb = 0.0;
@@ -573,35 +595,42 @@ class ContactForceField {
           ta = cross(g.contact_point - pose_a.centre, f);
           tb = cross(g.contact_point - pose_b.centre, f);
         }
-        s.overlap_sum += delta;
-        s.overlap_max = std::max(s.overlap_max, delta);
-        if (Deferring && out) *out = Deferred{f.x(), f.y(), ta, tb, true};
-        if (!(mask & 1)) {
-          rfx_[slot.a] -= f.x();
-          rfy_[slot.a] -= f.y();
-          if constexpr (contact_torques) rtorque_[slot.a] -= ta;
-          ++rcount_[slot.a];
-        }
-        if (!wall) {
-          if (!(mask & 2)) {
-            rfx_[slot.b] += f.x();
-            rfy_[slot.b] += f.y();
-            if constexpr (contact_torques) rtorque_[slot.b] += tb;
-            ++rcount_[slot.b];
-          }
-          ++s.contacts_flowing;
-        } else {
-          ++s.contacts_wall;
-          if (slot.b - n_ < n_bottom_) {
-            s.bottom_x += f.x();
-            s.bottom_y += f.y();
-          } else {
-            s.top_x += f.x();
-            s.top_y += f.y();
-          }
-        }
+        add_contact(s, slot, mask, out, delta, f, ta, tb);
       }
       block_stats_[static_cast<std::size_t>(k)] = s;
+    }
+  }
+
+  /// Adds one contact of overlap delta, force f on b (-f on a) and torques ta, tb to the ranked
+  /// sums (or to its deferred slot out) and to the block's statistics.
+  void add_contact(BlockStats& s, const PairSlot& slot, std::uint8_t mask, Deferred* out,
+                   double delta, const Vec2& f, double ta, double tb) {
+    s.overlap_sum += delta;
+    s.overlap_max = std::max(s.overlap_max, delta);
+    if (out) *out = Deferred{f.x(), f.y(), ta, tb, true};
+    if (!(mask & 1)) {
+      rfx_[slot.a] -= f.x();
+      rfy_[slot.a] -= f.y();
+      if constexpr (contact_torques) rtorque_[slot.a] -= ta;
+      ++rcount_[slot.a];
+    }
+    if (slot.b < n_) {
+      if (!(mask & 2)) {
+        rfx_[slot.b] += f.x();
+        rfy_[slot.b] += f.y();
+        if constexpr (contact_torques) rtorque_[slot.b] += tb;
+        ++rcount_[slot.b];
+      }
+      ++s.contacts_flowing;
+    } else {
+      ++s.contacts_wall;
+      if (slot.b - n_ < n_bottom_) {
+        s.bottom_x += f.x();
+        s.bottom_y += f.y();
+      } else {
+        s.top_x += f.x();
+        s.top_y += f.y();
+      }
     }
   }
 

@@ -45,13 +45,23 @@ class NumericalError : public std::runtime_error {
 template <class State>
 void check_state_finite(const State& x, std::size_t particles, std::size_t position_size,
                         double t) {
-  double sum = 0.0;
-  for (double v : x) sum += v * 0.0;  // NaN or +-Inf anywhere makes this NaN
-  if (sum == 0.0) return;
+  // v * 0 is 0 for a finite v and NaN otherwise; four independent sums (any order gives the same
+  // verdict) so that the pass is not bound by the latency of one chain of additions.
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  const std::size_t n = x.size();
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    s0 += x[k] * 0.0;
+    s1 += x[k + 1] * 0.0;
+    s2 += x[k + 2] * 0.0;
+    s3 += x[k + 3] * 0.0;
+  }
+  for (; k < n; ++k) s0 += x[k] * 0.0;
+  if ((s0 + s1) + (s2 + s3) == 0.0) return;
   static constexpr const char* positions[3] = {"x", "y", "theta"};
   static constexpr const char* velocities[3] = {"u", "v", "omega"};
   const char* cause = "the state is not finite (it was written so by the last step)";
-  for (std::size_t k = 0; k < x.size(); ++k) {
+  for (k = 0; k < n; ++k) {
     if (std::isfinite(x[k])) continue;
     const bool velocity = k >= position_size;
     const std::size_t dof = velocity ? k - position_size : k;

@@ -660,6 +660,15 @@ template <class SI, class SJ>
   const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
   return solver.finish(solver.solve(warm), pi_, pj_);
 }
+/// The same, stopping at the optimum (no contact point or radii).
+template <class SI, class SJ>
+[[gnu::noinline]] auto common_normal_optimum(const SI& si, const Pose& pi_, const SJ& sj,
+                                             const Pose& pj_, const WarmStart* warm) {
+  using MI = typename ModelOf<SI>::type;
+  using MJ = typename ModelOf<SJ>::type;
+  const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
+  return solver.solve(warm);
+}
 
 /// Common-normal contact of any two shapes with support models: the warm-started fast path
 /// (CommonNormal::try_warm), else common_normal_solve.
@@ -674,6 +683,25 @@ ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& s
                                                      : common_normal_solve(si, pi_, sj, pj_, warm);
   if (warm) warm->store(g.normal);
   return g;
+}
+
+/// common_normal_contact for a host that needs overlapping pairs only: the same optimum and warm
+/// start; a pair apart (s >= 0) returns false before its contact point and radii are made.
+template <class SI, class SJ>
+bool common_normal_contact_if_overlapping(const SI& si, const Pose& pi_, const SJ& sj,
+                                          const Pose& pj_, WarmStart* warm, ContactGeometry& g) {
+  using MI = typename ModelOf<SI>::type;
+  using MJ = typename ModelOf<SJ>::type;
+  const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
+  typename CommonNormal<MI, MJ>::Eval e;
+  if (!solver.try_warm(warm, e)) e = common_normal_optimum(si, pi_, sj, pj_, warm);
+  if (e.f >= 0.0) {
+    if (warm) warm->store(e.n);
+    return false;
+  }
+  g = solver.finish(e, pi_, pj_);
+  if (warm) warm->store(g.normal);
+  return true;
 }
 
 }  // namespace shearjam::detail

@@ -56,6 +56,36 @@ inline ContactGeometry contact(const Spherocylinder& si, const Pose& pose_i, con
   return detail::contact_reversed(si, pose_i, sj, pose_j, warm);
 }
 
+/// contact() for hosts that use overlapping pairs only: fills g and returns true unless the pair
+/// is apart (signed distance >= 0). A pair type may overload it to skip work for pairs apart
+/// (spherocylinder_pairs.hpp); the result for an overlapping pair is contact()'s, bit for bit.
+template <class SI, class SJ>
+bool contact_if_overlapping(const SI& si, const Pose& pose_i, const SJ& sj, const Pose& pose_j,
+                            WarmStart* warm, ContactGeometry& g) {
+  g = contact(si, pose_i, sj, pose_j, warm);
+  return !(g.signed_distance >= 0.0);
+}
+
+namespace detail {
+template <class SI, class SJ>
+bool contact_if_overlapping_reversed(const SI& si, const Pose& pose_i, const SJ& sj,
+                                     const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  flip_warm(warm);
+  const bool touching = contact_if_overlapping(sj, pose_j, si, pose_i, warm, g);
+  flip_warm(warm);
+  if (touching) g = swapped(g);
+  return touching;
+}
+}  // namespace detail
+inline bool contact_if_overlapping(const Ellipse& si, const Pose& pose_i, const Disc& sj,
+                                   const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  return detail::contact_if_overlapping_reversed(si, pose_i, sj, pose_j, warm, g);
+}
+inline bool contact_if_overlapping(const Spherocylinder& si, const Pose& pose_i, const Ellipse& sj,
+                                   const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  return detail::contact_if_overlapping_reversed(si, pose_i, sj, pose_j, warm, g);
+}
+
 /// True when contact(SI, SJ) is defined; lets hosts and tests check a pair at compile time.
 template <class SI, class SJ>
 concept ContactPair = requires(const SI& si, const SJ& sj, const Pose& p, WarmStart* w) {

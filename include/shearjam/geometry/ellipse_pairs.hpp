@@ -30,4 +30,19 @@ inline ContactGeometry contact(const Ellipse& si, const Pose& pose_i, const Sphe
   return detail::common_normal_contact(si, pose_i, sj, pose_j, warm);
 }
 
+/// contact() for hosts that need overlapping pairs only (contact.hpp): a pair apart stops at
+/// the optimum of the common-normal problem.
+inline bool contact_if_overlapping(const Disc& si, const Pose& pose_i, const Ellipse& sj,
+                                   const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  return detail::common_normal_contact_if_overlapping(si, pose_i, sj, pose_j, warm, g);
+}
+inline bool contact_if_overlapping(const Ellipse& si, const Pose& pose_i, const Ellipse& sj,
+                                   const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  return detail::common_normal_contact_if_overlapping(si, pose_i, sj, pose_j, warm, g);
+}
+inline bool contact_if_overlapping(const Ellipse& si, const Pose& pose_i, const Spherocylinder& sj,
+                                   const Pose& pose_j, WarmStart* warm, ContactGeometry& g) {
+  return detail::common_normal_contact_if_overlapping(si, pose_i, sj, pose_j, warm, g);
+}
+
 }  // namespace shearjam

@@ -205,7 +205,11 @@ inline Vec2 flank_blend(const Vec2& cp, const Vec2& n, const Vec2& r, const Vec2
   const double overlap = hi - lo;
   if (!(overlap > 0.0)) return cp;
   const double sin_g = std::abs(cross(ei, ej));
-  const double lambda = 1.0 - sin_g * std::max(overlap, b_min) / (kFlankBlend * b_min);
+  // lambda = 1 - x / y > 0 needs x < y (x >= y rounds x / y to >= 1): the usual case, axes not
+  // parallel, returns here without the division.
+  const double x = sin_g * std::max(overlap, b_min), y = kFlankBlend * b_min;
+  if (!(x < y)) return cp;
+  const double lambda = 1.0 - x / y;
   if (!(lambda > 0.0)) return cp;
   return cp + (lambda * (0.5 * (lo + hi) - t.dot(cp))) * t;
 }
@@ -268,21 +272,47 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Spheroc
   return detail::finish(pose_i.centre, cp, s, n, ri, detail::cap_or_flank(sj, n, ej), warm);
 }
 
+namespace detail {
+/// Spherocylinder-spherocylinder contact from its segment problem sp (r = c_j - c_i).
+inline ContactGeometry finish_pair(const Spherocylinder& si, const Pose& pose_i,
+                                   const Spherocylinder& sj, const Pose& pose_j, const Vec2& r,
+                                   const SegmentPair& sp, WarmStart* warm) {
+  const double ri = si.cap_radius(), rj = sj.cap_radius();
+  const double Li = 0.5 * si.segment_length(), Lj = 0.5 * sj.segment_length();
+  const Vec2 &ei = pose_i.axis, &ej = pose_j.axis;
+  const Vec2& n = sp.normal;
+  const double s = sp.distance - ri - rj;
+  Vec2 cp = 0.5 * (sp.wi + sp.wj) + (0.5 * (ri - rj)) * n;
+  cp = flank_blend(cp, n, r, ei, Li, ej, Lj, std::min(si.width(), sj.width()));
+  return finish(pose_i.centre, cp, s, n, cap_or_flank(si, n, ei), cap_or_flank(sj, n, ej), warm);
+}
+}  // namespace detail
+
 /// Spherocylinder-spherocylinder (a = b for either is a disc and works).
 inline ContactGeometry contact(const Spherocylinder& si, const Pose& pose_i,
                                const Spherocylinder& sj, const Pose& pose_j,
                                WarmStart* warm = nullptr) {
-  const double ri = si.cap_radius(), rj = sj.cap_radius();
-  const double Li = 0.5 * si.segment_length(), Lj = 0.5 * sj.segment_length();
-  const Vec2 &ei = pose_i.axis, &ej = pose_j.axis;
   const Vec2 r = pose_j.centre - pose_i.centre;
-  const detail::SegmentPair sp = detail::segment_pair(r, ei, Li, ej, Lj, warm);
-  const Vec2& n = sp.normal;
-  const double s = sp.distance - ri - rj;
-  Vec2 cp = 0.5 * (sp.wi + sp.wj) + (0.5 * (ri - rj)) * n;
-  cp = detail::flank_blend(cp, n, r, ei, Li, ej, Lj, std::min(si.width(), sj.width()));
-  return detail::finish(pose_i.centre, cp, s, n, detail::cap_or_flank(si, n, ei),
-                        detail::cap_or_flank(sj, n, ej), warm);
+  const detail::SegmentPair sp = detail::segment_pair(r, pose_i.axis, 0.5 * si.segment_length(),
+                                                      pose_j.axis, 0.5 * sj.segment_length(), warm);
+  return detail::finish_pair(si, pose_i, sj, pose_j, r, sp, warm);
+}
+
+/// contact() for a host that needs overlapping pairs only (contact.hpp): a pair apart stops
+/// after the segment problem (no contact point, parallel-flank rule or radii), storing the same
+/// warm start. Returns whether g was filled with the contact (s < 0, or s not a number).
+inline bool contact_if_overlapping(const Spherocylinder& si, const Pose& pose_i,
+                                   const Spherocylinder& sj, const Pose& pose_j, WarmStart* warm,
+                                   ContactGeometry& g) {
+  const Vec2 r = pose_j.centre - pose_i.centre;
+  const detail::SegmentPair sp = detail::segment_pair(r, pose_i.axis, 0.5 * si.segment_length(),
+                                                      pose_j.axis, 0.5 * sj.segment_length(), warm);
+  if (sp.distance - si.cap_radius() - sj.cap_radius() >= 0.0) {
+    if (warm) warm->store(sp.normal);
+    return false;
+  }
+  g = detail::finish_pair(si, pose_i, sj, pose_j, r, sp, warm);
+  return true;
 }
 
 }  // namespace shearjam
