@@ -21,13 +21,16 @@
 //
 // With a solver list (ldlt, llt, cg_ichol, cg_diagonal: jacobian/linear_solvers.hpp) the
 // implicit runs are repeated from the same state with each linear solver for the Newton matrix;
-// their rows are named implicit_euler:SOLVER (plain implicit_euler is ldlt, the default). An
-// explicit budget of 0 skips the explicit runs.
+// their rows are named implicit_euler:SOLVER (plain implicit_euler is ldlt, the default). A
+// solver name ending in _full factorises at every Newton iteration (reuse_factorization off;
+// the default reuses a step's factorisation for its chord iterations). An explicit budget of 0
+// skips the explicit runs.
 //
 //   implicit_study_bench OUT.csv [particles strain explicit_budget k_list J_list strain_caps
 //                                 solver_list]
 //   e.g. implicit_study_bench out.csv 100 1.0 60 1e3,1e4 1e-2,1e-3,1e-4 1e-3
 //        implicit_study_bench solvers.csv 400 0.1 0 1e3 1e-3 3e-4 ldlt,llt,cg_ichol,cg_diagonal
+//        implicit_study_bench chord.csv 900 0.05 0 1e3 1e-3 3e-4 ldlt_full,ldlt
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -191,9 +194,17 @@ int main(int argc, char** argv) {
     std::string item;
     while (std::getline(in, item, ',')) solvers.push_back(item);
   }
+  auto base_of = [](const std::string& name) {
+    const std::string suffix = "_full";
+    return name.size() > suffix.size() && name.ends_with(suffix)
+               ? name.substr(0, name.size() - suffix.size())
+               : name;
+  };
   for (const auto& name : solvers)
-    if (name != "ldlt" && name != "llt" && name != "cg_ichol" && name != "cg_diagonal") {
-      std::cerr << "unknown solver '" << name << "' (ldlt, llt, cg_ichol, cg_diagonal)\n";
+    if (const std::string b = base_of(name);
+        b != "ldlt" && b != "llt" && b != "cg_ichol" && b != "cg_diagonal") {
+      std::cerr << "unknown solver '" << name
+                << "' (ldlt, llt, cg_ichol, cg_diagonal, each optionally with _full)\n";
       return 2;
     }
   std::ofstream out(argv[1]);
@@ -246,15 +257,17 @@ int main(int argc, char** argv) {
       }
       for (double cap : caps) {
         for (const auto& name : solvers) {
+          const std::string base = base_of(name);
+          sj::IntegratorSettings is = implicit_settings(sc, cap);
+          is.reuse_factorization = base == name;
           auto implicit_run = [&]<class Solver>() {
-            Sim<sj::ImplicitEulerWith<Solver>> impl(make_system(sc, k, d), x,
-                                                    implicit_settings(sc, cap), t);
+            Sim<sj::ImplicitEulerWith<Solver>> impl(make_system(sc, k, d), x, is, t);
             return run(impl, J, strain, 1e9);
           };
           const Outcome oi =
-              name == "llt"           ? implicit_run.operator()<sj::SimplicialLltSolver>()
-              : name == "cg_ichol"    ? implicit_run.operator()<sj::CgIncompleteCholeskySolver>()
-              : name == "cg_diagonal" ? implicit_run.operator()<sj::CgDiagonalSolver>()
+              base == "llt"           ? implicit_run.operator()<sj::SimplicialLltSolver>()
+              : base == "cg_ichol"    ? implicit_run.operator()<sj::CgIncompleteCholeskySolver>()
+              : base == "cg_diagonal" ? implicit_run.operator()<sj::CgDiagonalSolver>()
                                       : implicit_run.operator()<sj::SimplicialLdltSolver>();
           const std::string method = name == "ldlt" ? "implicit_euler" : "implicit_euler:" + name;
           row(out, k, J, method, cap, oi);
@@ -262,8 +275,11 @@ int main(int argc, char** argv) {
           if (budget > 0.0 && oe.phi.size() < oi.phi.size())
             row(out, k, J, method + "_window", cap, first_rows(oi, oe.phi.size()));
           std::cerr << "  J " << J << " " << method << " cap " << cap << ": " << oi.cpu / oi.strain
-                    << " s/strain, steps " << oi.steps << ", Newton " << oi.stats.newton_iterations
-                    << ", rejected "
+                    << " s/strain, steps " << oi.steps << ", factorisations "
+                    << oi.stats.newton_iterations << ", chord iterations "
+                    << oi.stats.chord_iterations << " (" << oi.stats.chord_restarts
+                    << " refused), backtracks " << oi.stats.backtracks << ", geometric dropped "
+                    << oi.stats.geometric_dropped << ", rejected "
                     << oi.stats.rejected_newton + oi.stats.rejected_contacts +
                            oi.stats.rejected_strain
                     << ", phi " << block_mean(oi.phi).first << " " << oi.error << "\n";

@@ -272,6 +272,30 @@ TEST(ImplicitEuler, RecallRefusesAMalformedMemory) {
   EXPECT_THROW(sim.stepping().recall(m), std::runtime_error);
 }
 
+TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
+  // Reusing a step's factorisation (reuse_factorization) changes how Newton gets to its
+  // tolerance, not where: the converged steps agree to about abs_tol each, as for a change of
+  // linear solver, and the run factorises less often.
+  const Driving d{Control::stress, 0.0, 0.0, 0.5};
+  IntegratorSettings full = implicit_settings();
+  full.reuse_factorization = false;
+  auto ref = from_packing<ImplicitEuler>(d, full);
+  auto sim = from_packing<ImplicitEuler>(d, implicit_settings());
+  const double T = packing().t + 2.0;
+  const long steps = ref.advance_to(T);
+  sim.advance_to(T);
+  const std::int32_t n = ref.system().particle_count();
+  const double L = ref.system().boundary().length();
+  ASSERT_GT(steps, 5);
+  EXPECT_LT(max_distance(sim.state(), ref.state(), n, L),
+            static_cast<double>(steps) * implicit_settings().abs_tol);
+  EXPECT_EQ(measure(sim, {}).Z, measure(ref, {}).Z);
+  const ImplicitEulerStats &a = sim.stepping().stats(), &b = ref.stepping().stats();
+  EXPECT_EQ(b.chord_iterations, 0);
+  EXPECT_GT(a.chord_iterations, 0);
+  EXPECT_LT(a.newton_iterations, b.newton_iterations) << "fewer factorisations with reuse";
+}
+
 /// Every linear solver for the Newton matrix (jacobian/linear_solvers.hpp).
 template <class S>
 class ImplicitEulerLinearSolver : public ::testing::Test {};

@@ -16,6 +16,12 @@
 // E^T D^-1 E (Armijo). Converged when the largest correction (|dx|, |dy|, R |dtheta|, wall
 // entries) is at most abs_tol (length). Predictor: the last step's velocity (affine plus
 // non-affine motion), or the affine flow after a restart.
+// Chord iterations (reuse_factorization, the default): the factorisation, most of a step's time
+// at the paper's size (docs/performance.md), is kept for the step's later iterations while
+// each correction is at most half the previous one; a chord correction that does not decrease
+// the merit, or contracts less, sends the iteration back to a fresh factorisation (from the
+// iterate before it). The same convergence test ends both kinds, so the converged step differs
+// from the factorise-every-time one by about abs_tol (tests/implicit_euler_test.cpp).
 //
 // Step control (never a silent wrong step): a step is rejected and retried smaller when Newton
 // does not converge in newton_max_iterations, a geometry or a number fails, the body
@@ -76,6 +82,8 @@ struct ImplicitEulerStats {
   long rejected_contacts = 0;  // too many contacts changed within the step
   long rejected_strain = 0;    // the strain per step came out above twice the cap
   long newton_iterations = 0;  // factorisations, accepted and rejected steps
+  long chord_iterations = 0;   // iterations solved with an earlier factorisation
+  long chord_restarts = 0;     // chord corrections refused (slow contraction or merit)
   long evaluations = 0;        // right-hand-side evaluations
   long backtracks = 0;
   long geometric_dropped = 0;  // steps that fell back to Gauss-Newton
@@ -131,7 +139,7 @@ class implicit_euler_stepper {
     }
     // Contacts that opened or closed within the step (contact_set: a contact is counted as
     // closed or opened only from or to an overlap above 1% of the mean one).
-    contact_set(matrix_.contacts(), end_);
+    contact_set(end_from_scratch_ ? scratch_end_ : matrix_.contacts(), end_);
     const double changed =
         static_cast<double>(changes(start_.strong, end_.all) + changes(end_.strong, start_.all));
     const double base =
@@ -274,6 +282,10 @@ class implicit_euler_stepper {
     state_type z_prev = z_;
     double merit_prev = infinity, alpha = 1.0;
     bool geometric = true, have_direction = false;
+    // Chord iterations: whether the factorisation in matrix_ may serve the next iteration, and
+    // whether the last correction came from an earlier factorisation.
+    bool chord_ok = false, last_chord = false;
+    double last_size = infinity;
     last_iterations_ = 0;
     for (int pass = 0; pass < 4 * s_.newton_max_iterations; ++pass) {
       v_.resize(n);
@@ -300,6 +312,14 @@ class implicit_euler_stepper {
         failure_ = "non-finite Newton residual";
         return false;
       }
+      if (have_direction && last_chord && !(merit <= (1.0 - 1e-4) * merit_prev)) {
+        // A chord correction that did not pay: back to the iterate before it, factorised anew.
+        ++stats_.chord_restarts;
+        z_ = z_prev;
+        have_direction = false;
+        chord_ok = last_chord = false;
+        continue;
+      }
       if (have_direction && !(merit <= (1.0 - 1e-4 * alpha) * merit_prev)) {
         // Backtrack along the last direction; give up the geometric stiffness first.
         ++stats_.backtracks;
@@ -309,6 +329,7 @@ class implicit_euler_stepper {
           ++stats_.geometric_dropped;
           alpha = 1.0;
           have_direction = false;
+          chord_ok = false;  // the factorisation held the geometric stiffness
           z_ = z_prev;
           continue;
         }
@@ -326,41 +347,68 @@ class implicit_euler_stepper {
         return false;
       }
       ++last_iterations_;
-      ++stats_.newton_iterations;
-      matrix_.assemble(sys, z_, h, g, geometric, wc);
-      if (!matrix_.factorize()) {
+      auto factorize_here = [&]() {
+        ++stats_.newton_iterations;
+        matrix_.assemble(sys, z_, h, g, geometric, wc);
+        if (matrix_.factorize()) return true;
         if (geometric) {
           geometric = false;
           ++stats_.geometric_dropped;
           matrix_.assemble(sys, z_, h, g, false, wc);
         }
-        if (!geometric && !matrix_.factorize()) {
-          failure_ = "Newton matrix not positive definite";
-          return false;
+        if (!geometric && matrix_.factorize()) return true;
+        failure_ = "Newton matrix not positive definite";
+        return false;
+      };
+      auto correction = [&]() {
+        if (!matrix_.solve(b, dz)) {
+          failure_ = "linear solver did not converge";
+          return -1.0;
         }
-      }
+        double size = 0.0;
+        for (std::int32_t i = 0; i < N; ++i)
+          size = std::max({size, std::abs(dz[3 * i]), std::abs(dz[3 * i + 1]),
+                           std::abs(dz[3 * i + 2]) * radius[i]});
+        for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
+          size = std::max(size, std::abs(dz[static_cast<Eigen::Index>(k)]));
+        if (!std::isfinite(size)) {
+          failure_ = "non-finite Newton correction";
+          return -1.0;
+        }
+        return size;
+      };
+      bool chord = s_.reuse_factorization && chord_ok;
+      if (!chord && !factorize_here()) return false;
       b = -b;
-      if (!matrix_.solve(b, dz)) {
-        failure_ = "linear solver did not converge";
-        return false;
-      }
-      double size = 0.0;
-      for (std::int32_t i = 0; i < N; ++i)
-        size = std::max({size, std::abs(dz[3 * i]), std::abs(dz[3 * i + 1]),
-                         std::abs(dz[3 * i + 2]) * radius[i]});
-      for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
-        size = std::max(size, std::abs(dz[static_cast<Eigen::Index>(k)]));
-      if (!std::isfinite(size)) {
-        failure_ = "non-finite Newton correction";
-        return false;
+      double size = correction();
+      if (size < 0.0) return false;
+      if (chord) {
+        ++stats_.chord_iterations;
+        if (!(size <= 0.5 * last_size || size <= s_.abs_tol)) {
+          // Too slow a contraction with the old factorisation: factorise here, solve again.
+          ++stats_.chord_restarts;
+          chord = false;
+          if (!factorize_here()) return false;
+          size = correction();
+          if (size < 0.0) return false;
+        }
       }
       z_prev = z_;
       merit_prev = merit;
       alpha = 1.0;
       have_direction = true;
+      last_chord = chord;
+      chord_ok = true;
+      last_size = size;
       for (std::size_t k = 0; k < n; ++k) z_[k] += dz[static_cast<Eigen::Index>(k)];
       enforce(z_);
-      if (size <= s_.abs_tol) return true;
+      if (size <= s_.abs_tol) {
+        // The contacts the step controller compares are those of the iterate that made the
+        // final correction (what the matrix holds after a Newton iteration).
+        end_from_scratch_ = last_chord;
+        if (last_chord) sys.contact_stiffness(z_prev, false, scratch_end_);
+        return true;
+      }
     }
     failure_ = "Newton did not converge (line search)";
     return false;
@@ -423,7 +471,8 @@ class implicit_euler_stepper {
   IntegratorSettings s_;
   BackwardEulerMatrix<LinearSolver> matrix_;
   state_type z_, v_, velocity_;
-  std::vector<PairStiffness> scratch_contacts_;
+  std::vector<PairStiffness> scratch_contacts_, scratch_end_;
+  bool end_from_scratch_ = false;  // the last step ended on a chord iteration
   ContactSet start_, end_;
   bool have_velocity_ = false, have_contacts_ = false;
   double known_rate_ = 0.0;

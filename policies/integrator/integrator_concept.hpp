@@ -27,6 +27,9 @@ struct IntegratorSettings {
   double contact_change_target = 0.015;  // fraction of contacts that open or close per step
   double max_strain_step = 3e-4;         // largest strain |gammadot| dt per step (docs/implicit.md)
   int newton_max_iterations = 12;        // Newton iterations before the step is rejected
+  // Later Newton iterations of a step solve with the step's last factorisation (chord) while
+  // the corrections shrink by at least half per iteration; false: factorise every iteration.
+  bool reuse_factorization = true;
 };
 
 /// The stepper could not make progress (step size underflow or endless rejections).
