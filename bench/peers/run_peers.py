@@ -2,6 +2,7 @@
 """Peer benchmark: LAMMPS and shearjam on equivalent sheared disc scenes, in one invocation.
 
 Usage: bench/peers/run_peers.py [--build build-perf] [--sizes 900,10000,100000] [--repeat 2]
+                               [--rod-sizes 900,10000] [--shapes Discs,Spherocylinders,Ellipses]
 
 For each N it runs LAMMPS (bench/peers/discs.in, serial `lmp`) and shearjam's peer_bench
 (bench/peer_bench.cpp: Euler, one force evaluation per step) and prints the time per
@@ -9,6 +10,8 @@ particle-step of each and their ratio. The machine may be shared: both wall time
 are reported (LAMMPS: "Loop time" times its "% CPU use"; shearjam: Google Benchmark's process
 CPU time), with the load average before each run. Ratios are taken within one repeat.
 The shearjam scene also reports spherocylinders and ellipses (alpha = 3) and two threads.
+Spherocylinders are also compared with LAMMPS body/rounded/polygon two-vertex rods (rods.in,
+rods_data.py) at --rod-sizes.
 """
 import argparse, json, os, re, subprocess, sys, tempfile
 
@@ -31,6 +34,26 @@ def lammps(n):
                         str(steps), '-log', 'none', '-screen', out], check=True, cwd=d,
                        env=dict(os.environ, OMP_NUM_THREADS='1'))
         text = open(out).read()
+    return parse_lammps(text)
+
+
+def lammps_rods(n):
+    """LAMMPS body/rounded/polygon rods (bench/peers/rods.in on rods_data.py's lattice)."""
+    steps = max(200, int(2e6 / n))
+    with tempfile.TemporaryDirectory() as d:
+        data = os.path.join(d, 'data.rods')
+        subprocess.run([sys.executable, os.path.join(HERE, 'rods_data.py'), str(n), data],
+                       check=True)
+        out = os.path.join(d, 'screen')
+        subprocess.run(['lmp', '-in', os.path.join(HERE, 'rods.in'), '-var', 'data', data,
+                        '-var', 'warm', str(steps // 2), '-var', 'steps', str(steps),
+                        '-log', 'none', '-screen', out], check=True, cwd=d,
+                       env=dict(os.environ, OMP_NUM_THREADS='1'))
+        text = open(out).read()
+    return parse_lammps(text)
+
+
+def parse_lammps(text):
     loops = re.findall(r'Loop time of ([0-9.e+-]+) on 1 procs for (\d+) steps with (\d+) atoms',
                        text)
     cpu = re.findall(r'([0-9.]+)% CPU use', text)
@@ -62,8 +85,11 @@ def main():
     ap.add_argument('--sizes', default='900,10000,100000')
     ap.add_argument('--repeat', type=int, default=1)
     ap.add_argument('--shapes', default='Discs,Spherocylinders,Ellipses')
+    ap.add_argument('--rod-sizes', default='900,10000',
+                    help='N of the spherocylinder scene against LAMMPS body/rounded/polygon '
+                    '(empty: none)')
     a = ap.parse_args()
-    sizes = [int(s) for s in a.sizes.split(',')]
+    sizes = [int(s) for s in a.sizes.split(',') if s]
     print('| repeat | N | load | LAMMPS ns/pstep wall (cpu) | shearjam discs 1 thr wall (cpu) '
           '| ratio wall (cpu) | shearjam 2 thr wall | speed-up 2/1 wall | pairs/particle '
           'LAMMPS, shearjam | steps/rebuild LAMMPS, shearjam |')
@@ -86,6 +112,23 @@ def main():
                     continue
                 sh = shearjam(a.build, shape, n, 1)
                 other.append((r, n, shape, load(), sh, s1))
+    rod_sizes = [int(v) for v in a.rod_sizes.split(',') if v]
+    if rod_sizes:
+        print()
+        print('| repeat | N | load | LAMMPS body rods ns/pstep wall (cpu) | shearjam '
+              'spherocylinders 1 thr wall (cpu) | ratio wall (cpu) | target | pairs/particle '
+              'LAMMPS, shearjam | steps/rebuild LAMMPS, shearjam |')
+        print('|' + '---|' * 9)
+    for r in range(a.repeat):
+        for n in rod_sizes:
+            ld = load()
+            lm = lammps_rods(n)
+            sh = shearjam(a.build, 'Spherocylinders', n, 1)
+            print(f"| {r} | {n} | {ld} | {lm['wall_ns']:.1f} ({lm['cpu_ns']:.1f}) | "
+                  f"{sh['wall_ns']:.1f} ({sh['cpu_ns']:.1f}) | "
+                  f"{sh['wall_ns'] / lm['wall_ns']:.2f} ({sh['cpu_ns'] / lm['cpu_ns']:.2f}) | "
+                  f"<= 0.33 | {lm['pairs_per_particle']:.2f}, {sh['pairs_per_particle']:.2f} | "
+                  f"{lm['rebuild_every']:.0f}, {sh['rebuild_every']:.0f} |", flush=True)
     print()
     print('| repeat | N | shape (alpha 3) | load | shearjam 1 thr wall (cpu) ns/pstep | '
           'vs shearjam discs, cpu |')
