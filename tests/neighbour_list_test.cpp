@@ -4,6 +4,8 @@
 // bodies included), and the ranks are a permutation that maps each pair's slot to its bodies.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <set>
 #include <shearjam/core/neighbour_list.hpp>
@@ -68,6 +70,84 @@ TEST(NeighbourList, AfterDisplacementsBelowHalfTheSkinEveryPairInReachIsListed) 
     y = ym;
   }
   EXPECT_GT(seam_pairs, 20) << "no pair met across the periodic seam: the test is vacuous";
+}
+
+TEST(NeighbourList, UnderShearEveryPairInReachIsListedUntilTheAffineCriterionAsksForARebuild) {
+  // A tall box between walls on y = 0 and y = H, sheared by the affine field (dgamma y, 0) plus
+  // random non-affine displacements of at most u, with 2u + |dgamma| (reach_max + skin) just
+  // below the skin (NeighbourList::outgrown): the list must still hold every pair in reach, with
+  // the nearest periodic image, although the plain test (2 max |displacement| <= skin) rebuilt
+  // long before.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const double L = 20.0, H = 60.0, skin = 0.4;
+  const std::int32_t n = 900, walls = 40;
+  std::vector<double> x, y, r;
+  for (std::int32_t i = 0; i < n; ++i) {
+    x.push_back(L * u01(rng));
+    y.push_back(0.5 + (H - 1.0) * u01(rng));
+    r.push_back(0.25 + 0.5 * u01(rng));
+  }
+  for (std::int32_t w = 0; w < walls; ++w) {
+    x.push_back((w / 2 + 0.5) * 2.0 * L / walls);
+    y.push_back(w % 2 ? 0.0 : H);
+    r.push_back(0.5);
+  }
+  const double reach_max = 2.0 * *std::max_element(r.begin(), r.end());
+  int checked = 0;
+  for (double u_fraction : {0.0, 0.1, 0.2, 0.3}) {
+    NeighbourList list;
+    list.build(x, y, r, n, L, skin, 0.0);
+    // The largest strain the criterion allows with non-affine moves up to u (bisection on
+    // outgrown itself, so that a too lax criterion lets the pairs escape), alternating sign.
+    const double u = u_fraction * skin;
+    double lo = 0.0, hi = 10.0;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (NeighbourList::outgrown(u, mid, reach_max, skin) ? hi : lo) = mid;
+    }
+    const double dgamma = (u_fraction == 0.1 || u_fraction == 0.3 ? -0.999 : 0.999) * lo;
+    ASSERT_GT(lo, 0.0);
+    std::vector<double> xm = x, ym = y;
+    for (std::int32_t k = 0; k < n + walls; ++k) {
+      const double a = 2.0 * pi * u01(rng), d = u * u01(rng);
+      xm[k] += dgamma * y[k] + d * std::cos(a);
+      ym[k] += d * std::sin(a);
+    }
+    ASSERT_FALSE(list.needs_rebuild(xm, ym, dgamma, reach_max));
+    ASSERT_TRUE(list.needs_rebuild(xm, ym)) << "the plain test must have asked for a rebuild";
+    std::set<std::pair<int, int>> listed;
+    const auto& pairs = list.pairs();
+    const auto& slots = list.slots();
+    ASSERT_TRUE(list.shifts_cached());
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      listed.insert({pairs[p].i, pairs[p].j});
+      const double dx = xm[pairs[p].j] - xm[pairs[p].i];
+      EXPECT_EQ(slots[p].shift, L * std::nearbyint(dx / L)) << "stale periodic image";
+    }
+    for (std::int32_t i = 0; i < n; ++i)
+      for (std::int32_t j = i + 1; j < n + walls; ++j) {
+        double dx = xm[j] - xm[i];
+        dx -= L * std::nearbyint(dx / L);
+        const double dy = ym[j] - ym[i], reach = r[i] + r[j];
+        if (dx * dx + dy * dy >= reach * reach) continue;
+        ++checked;
+        EXPECT_TRUE(listed.count({i, j}))
+            << "missed pair " << i << " " << j << " at strain " << dgamma;
+      }
+  }
+  EXPECT_GT(checked, 1000) << "too few pairs in reach: the test is vacuous";
+}
+
+TEST(NeighbourList, AStrainBeyondTheAffineCriterionAsksForARebuild) {
+  // The criterion itself: at no non-affine motion a strain above skin / (reach_max + skin)
+  // outgrows the list, one below does not.
+  const double skin = 0.3, reach_max = 1.5, limit = skin / (reach_max + skin);
+  EXPECT_FALSE(NeighbourList::outgrown(0.0, 0.99 * limit, reach_max, skin));
+  EXPECT_TRUE(NeighbourList::outgrown(0.0, 1.01 * limit, reach_max, skin));
+  EXPECT_TRUE(NeighbourList::outgrown(0.0, -1.01 * limit, reach_max, skin));
+  EXPECT_TRUE(NeighbourList::outgrown(0.51 * skin, 0.0, reach_max, skin));
+  EXPECT_TRUE(NeighbourList::outgrown(std::nan(""), 0.0, reach_max, skin));
 }
 
 TEST(NeighbourList, WarmStartsOfPersistingPairsSurviveARebuild) {

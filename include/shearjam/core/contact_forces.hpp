@@ -192,6 +192,8 @@ class ContactForceField {
     rtorque_.resize(n_);
     rcount_.resize(n_);
     radius_ranked_.resize(bodies);
+    reach_max_ =
+        2.0 * (radius_.empty() ? 0.0 : *std::max_element(radius_.begin(), radius_.end())) + margin_;
     set_threads(threads);
   }
 
@@ -248,25 +250,37 @@ class ContactForceField {
     force_rebuild(x);
     return true;
   }
-  /// Whether refresh_neighbours(x) would rebuild. A non-finite centre never asks for a rebuild
-  /// (its displacement compares false), so a host that checks the state before every rebuild
-  /// and every evaluation keeps NaN out of the cell list without a pass of its own per step.
+  /// Whether refresh_neighbours(x) would rebuild. A non-finite centre either asks for no
+  /// rebuild (its displacement compares false; the next evaluation's check reports it) or for
+  /// one (the host checks the state before a rebuild reads it): NaN never reaches the cell list
+  /// without a pass of its own per step.
+  /// The displacements are taken relative to the affine shear field (dgamma y, 0) of the strain
+  /// dgamma since the build, read off the top wall (the bottom wall lies on y = 0), so that a
+  /// tall sheared box does not rebuild for the flow itself (NeighbourList::outgrown).
   bool needs_rebuild(const state_type& x) {
     const auto& rx = neighbours_.reference_x();
     const auto& ry = neighbours_.reference_y();
     if (rx.size() != static_cast<std::size_t>(n_ + n_bottom_ + n_top_) ||
         neighbours_.skin() != skin_)
       return true;
+    double dgamma = 0.0;
+    if constexpr (has_walls) {
+      if (n_top_ > 0) {
+        const std::int32_t w = n_bottom_;  // the first top-wall body
+        const double H0 = ry[n_ + w] - boundary_.top[0].y;
+        if (H0 > 0.0) dgamma = (wall_centre(x, w).x() - rx[n_ + w]) / H0;
+      }
+    }
     double d2 = parallel_max(n_, [&](std::int32_t i) {
-      const double dx = x[3 * i] - rx[i], dy = x[3 * i + 1] - ry[i];
+      const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
       return dx * dx + dy * dy;
     });
     for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
       const Vec2 c = wall_centre(x, w);
-      const double dx = c.x() - rx[n_ + w], dy = c.y() - ry[n_ + w];
+      const double dx = c.x() - rx[n_ + w] - dgamma * ry[n_ + w], dy = c.y() - ry[n_ + w];
       d2 = std::max(d2, dx * dx + dy * dy);
     }
-    return 2.0 * std::sqrt(d2) > skin_;
+    return NeighbourList::outgrown(std::sqrt(d2), dgamma, reach_max_, skin_);
   }
   void force_rebuild(const state_type& x) {
     body_positions(x);
@@ -673,6 +687,7 @@ class ContactForceField {
   Boundary boundary_;
   Law law_;
   double skin_, margin_;
+  double reach_max_ = 0.0;  // the largest pair reach r_i + r_j + margin
   std::int32_t n_ = 0, n_bottom_ = 0, n_top_ = 0;
   NeighbourList neighbours_;
   std::vector<double> radius_, body_x_, body_y_, fx_, fy_, torque_;

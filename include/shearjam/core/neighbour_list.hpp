@@ -167,17 +167,34 @@ class NeighbourList {
     }
   }
 
-  /// Largest displacement of any body since the last build.
-  double max_displacement(const std::vector<double>& x, const std::vector<double>& y) const {
+  /// Largest displacement of any body since the last build, less the affine shear field
+  /// (dgamma y, 0) (dgamma = 0: the plain displacement).
+  double max_displacement(const std::vector<double>& x, const std::vector<double>& y,
+                          double dgamma = 0.0) const {
     double d2 = 0.0;
     for (std::size_t k = 0; k < x.size(); ++k) {
-      const double dx = x[k] - ref_x_[k], dy = y[k] - ref_y_[k];
+      const double dx = x[k] - ref_x_[k] - dgamma * ref_y_[k], dy = y[k] - ref_y_[k];
       d2 = std::max(d2, dx * dx + dy * dy);
     }
     return std::sqrt(d2);
   }
-  bool needs_rebuild(const std::vector<double>& x, const std::vector<double>& y) const {
-    return ref_x_.size() != x.size() || 2.0 * max_displacement(x, y) > skin_;
+  /// reach_max: the largest pair reach r_i + r_j + margin of any two bodies.
+  bool needs_rebuild(const std::vector<double>& x, const std::vector<double>& y,
+                     double dgamma = 0.0, double reach_max = 0.0) const {
+    return ref_x_.size() != x.size() ||
+           outgrown(max_displacement(x, y, dgamma), dgamma, reach_max, skin_);
+  }
+
+  /// Whether a list built with this skin may now miss a pair (or hold a stale periodic shift),
+  /// after every body moved by the affine shear field (dgamma y, 0) plus at most u. A pair not
+  /// listed had |r_ij| >= R_ij + skin at the build; now |r_ij| >= R_ij + skin - |dgamma| |dy_ij|
+  /// - 2u, and a pair that can touch has |dy_ij| < R_ij + 2u (y has no affine part), a listed
+  /// one |dy_ij| < R_ij + skin. With 2u <= skin both stay within reach while
+  ///   2u + |dgamma| (reach_max + skin) <= skin,
+  /// so under shear the list lasts a strain of about skin / (reach_max + skin) whatever the
+  /// height of the box (the plain test, 2 max |displacement| <= skin, lasts skin / H).
+  static bool outgrown(double u, double dgamma, double reach_max, double skin) {
+    return !(2.0 * u + std::abs(dgamma) * (reach_max + skin) <= skin);
   }
 
   /// Everything a checkpoint needs to continue with the same list (bit-identical restarts).
