@@ -272,6 +272,23 @@ TEST(ImplicitEuler, RecallRefusesAMalformedMemory) {
   EXPECT_THROW(sim.stepping().recall(m), std::runtime_error);
 }
 
+/// Newton stops once its correction is below abs_tol = 1e-9 whatever solves or approximates the
+/// linear system, so two runs that differ only there take steps that agree to about abs_tol
+/// each: over a dissipative short run the states differ by at most steps x abs_tol. Returns the
+/// number of steps of ref.
+template <class A, class B>
+long expect_same_steps_to_newton_tolerance(A& ref, B& sim, double T) {
+  const long steps = ref.advance_to(T);
+  sim.advance_to(T);
+  const std::int32_t n = ref.system().particle_count();
+  const double L = ref.system().boundary().length();
+  EXPECT_GT(steps, 5);
+  EXPECT_LT(max_distance(sim.state(), ref.state(), n, L),
+            static_cast<double>(steps) * implicit_settings().abs_tol);
+  EXPECT_EQ(measure(sim, {}).Z, measure(ref, {}).Z);
+  return steps;
+}
+
 TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
   // Reusing a step's factorisation (reuse_factorization) changes how Newton gets to its
   // tolerance, not where: the converged steps agree to about abs_tol each, as for a change of
@@ -281,15 +298,7 @@ TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
   full.reuse_factorization = false;
   auto ref = from_packing<ImplicitEuler>(d, full);
   auto sim = from_packing<ImplicitEuler>(d, implicit_settings());
-  const double T = packing().t + 2.0;
-  const long steps = ref.advance_to(T);
-  sim.advance_to(T);
-  const std::int32_t n = ref.system().particle_count();
-  const double L = ref.system().boundary().length();
-  ASSERT_GT(steps, 5);
-  EXPECT_LT(max_distance(sim.state(), ref.state(), n, L),
-            static_cast<double>(steps) * implicit_settings().abs_tol);
-  EXPECT_EQ(measure(sim, {}).Z, measure(ref, {}).Z);
+  expect_same_steps_to_newton_tolerance(ref, sim, packing().t + 2.0);
   const ImplicitEulerStats &a = sim.stepping().stats(), &b = ref.stepping().stats();
   EXPECT_EQ(b.chord_iterations, 0);
   EXPECT_GT(a.chord_iterations, 0);
@@ -304,21 +313,10 @@ using LinearSolvers = ::testing::Types<SimplicialLdltSolver, SimplicialLltSolver
 TYPED_TEST_SUITE(ImplicitEulerLinearSolver, LinearSolvers);
 
 TYPED_TEST(ImplicitEulerLinearSolver, TakesTheStepsOfTheDefaultSolverToNewtonsTolerance) {
-  // Newton stops once its correction is below abs_tol = 1e-9 whatever solves the linear system,
-  // so the converged steps agree to about abs_tol each; over the run the states may differ by
-  // at most (steps x abs_tol) if no step amplified the difference (a dissipative short run).
   const Driving d{Control::rate, 1e-2, 0.0, 0.0};
   auto ref = from_packing<ImplicitEuler>(d, implicit_settings());
   auto sim = from_packing<ImplicitEulerWith<TypeParam>>(d, implicit_settings());
-  const double T = packing().t + 2.0;
-  const long steps = ref.advance_to(T);
-  sim.advance_to(T);
-  const std::int32_t n = ref.system().particle_count();
-  const double L = ref.system().boundary().length();
-  ASSERT_GT(steps, 5);
-  EXPECT_LT(max_distance(sim.state(), ref.state(), n, L),
-            static_cast<double>(steps) * implicit_settings().abs_tol);
-  EXPECT_EQ(measure(sim, {}).Z, measure(ref, {}).Z);
+  expect_same_steps_to_newton_tolerance(ref, sim, packing().t + 2.0);
 }
 
 }  // namespace

@@ -650,17 +650,8 @@ class CommonNormal {
   Vec2 r_;
 };
 
-/// The general path: the solver from the warm start or the centre direction, certified or
+/// The general path: the optimum from the warm start or the centre direction, certified or
 /// globally safeguarded. Out of line, so that the fast path's solver never leaves registers.
-template <class SI, class SJ>
-[[gnu::noinline]] ContactGeometry common_normal_solve(const SI& si, const Pose& pi_, const SJ& sj,
-                                                      const Pose& pj_, const WarmStart* warm) {
-  using MI = typename ModelOf<SI>::type;
-  using MJ = typename ModelOf<SJ>::type;
-  const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
-  return solver.finish(solver.solve(warm), pi_, pj_);
-}
-/// The same, stopping at the optimum (no contact point or radii).
 template <class SI, class SJ>
 [[gnu::noinline]] auto common_normal_optimum(const SI& si, const Pose& pi_, const SJ& sj,
                                              const Pose& pj_, const WarmStart* warm) {
@@ -671,7 +662,7 @@ template <class SI, class SJ>
 }
 
 /// Common-normal contact of any two shapes with support models: the warm-started fast path
-/// (CommonNormal::try_warm), else common_normal_solve.
+/// (CommonNormal::try_warm), else common_normal_optimum; then the contact point and radii.
 template <class SI, class SJ>
 ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj_,
                                       WarmStart* warm) {
@@ -679,8 +670,8 @@ ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& s
   using MJ = typename ModelOf<SJ>::type;
   const CommonNormal<MI, MJ> solver(MI(si, pi_), MJ(sj, pj_), pj_.centre - pi_.centre);
   typename CommonNormal<MI, MJ>::Eval e;
-  const ContactGeometry g = solver.try_warm(warm, e) ? solver.finish(e, pi_, pj_)
-                                                     : common_normal_solve(si, pi_, sj, pj_, warm);
+  if (!solver.try_warm(warm, e)) e = common_normal_optimum(si, pi_, sj, pj_, warm);
+  const ContactGeometry g = solver.finish(e, pi_, pj_);
   if (warm) warm->store(g.normal);
   return g;
 }
