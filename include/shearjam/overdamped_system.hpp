@@ -98,7 +98,7 @@ class OverdampedSystem {
   std::size_t state_size() const { return 3 * static_cast<std::size_t>(n_) + Boundary::wall_dofs; }
   std::int32_t particle_count() const { return n_; }
 
-  /// Rebuild the neighbour list if any body moved more than skin / 2 since the last build.
+  /// Rebuild the neighbour list when the bodies outgrew it (ContactForceField::needs_rebuild).
   /// Called by the integration driver between steps only. Returns true when it rebuilt.
   /// The state is checked before a rebuild reads it; a step without a rebuild leaves the check
   /// to the next evaluation (which makes it before any geometry).

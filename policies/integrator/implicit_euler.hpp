@@ -414,7 +414,9 @@ class implicit_euler_stepper {
     return false;
   }
 
-  /// Every body within half the skin of its position at the last neighbour-list build.
+  /// Every body within half the skin of its position at the last neighbour-list build (the
+  /// plain test, stricter than the hosts' affine one, NeighbourList::outgrown: a tall sheared
+  /// box rebuilds more often under implicit Euler than it must; never too seldom).
   template <class Sys>
   static bool inside_skin(const Sys& sys, const state_type& z) {
     const auto& nl = sys.neighbours();

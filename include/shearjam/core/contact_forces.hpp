@@ -243,8 +243,8 @@ class ContactForceField {
   }
 
   // ---- neighbour list ------------------------------------------------------------------------
-  /// Rebuild the list if any body moved more than skin / 2 since the last build. Between steps
-  /// only, never inside a stepper stage. Returns true when it rebuilt.
+  /// Rebuild the list when the bodies outgrew it (needs_rebuild). Between steps only, never
+  /// inside a stepper stage. Returns true when it rebuilt.
   bool refresh_neighbours(const state_type& x) {
     if (!needs_rebuild(x)) return false;
     force_rebuild(x);

@@ -4,8 +4,10 @@
 // is listed when the minimum-image distance of the centres is below R_i + R_j + margin + skin,
 // R the bounding radii and margin an extra interaction range (lubrication). Wall-wall pairs are
 // never listed. The list stays valid while no body has moved more than skin / 2 since the build
-// (the distance of a pair then changes by less than the skin), so the host rebuilds it between
-// steps when max_displacement > skin / 2 and never inside a stepper stage.
+// (the distance of a pair then changes by less than the skin), and under shear while the
+// displacements relative to the affine field of the strain since the build stay within the
+// bound of outgrown(); the host rebuilds it between steps when needs_rebuild() says so and never
+// inside a stepper stage.
 //
 // Locality: the flowing particles are ranked in cell order (rows of cells along x, bottom to top;
 // order() maps rank -> particle, rank() particle -> rank) and the pairs are listed in that order,
