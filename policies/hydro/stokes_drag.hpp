@@ -106,7 +106,7 @@ class StokesDrag {
   /// D^-1 = e e^T / zeta_a + e_perp e_perp^T / zeta_b.
   static Eigen::Matrix2d translational_mobility(const particle_constants& k, const Vec2& e) {
     const Vec2 n = perp(e);
-    return (1.0 / k.zeta_a) * e * e.transpose() + (1.0 / k.zeta_b) * n * n.transpose();
+    return k.mobility_a * e * e.transpose() + k.mobility_b * n * n.transpose();
   }
 
   /// The viscous force on a particle moving at u in the local fluid velocity u_f.
@@ -160,7 +160,7 @@ class StokesDrag {
   static BodyVelocity mobility_theta_derivative(const particle_constants& k, const Vec2& F,
                                                 const Vec2& e, double gammadot) {
     const Vec2 n = perp(e);
-    const double dm = 1.0 / k.zeta_a - 1.0 / k.zeta_b;
+    const double dm = k.mobility_a - k.mobility_b;
     return {dm * (F.dot(e) * n + F.dot(n) * e), fluid_angular_velocity(gammadot) *
                                                     (k.zeta_Mb - k.zeta_Ma) * 2.0 * e.x() * e.y() /
                                                     k.zeta_Mr};
