@@ -5,10 +5,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <random>
 #include <set>
 #include <shearjam/core/neighbour_list.hpp>
+#include <thread>
 #include <utility>
 
 namespace shearjam {
@@ -165,6 +169,108 @@ TEST(NeighbourList, WarmStartsOfPersistingPairsSurviveARebuild) {
       EXPECT_EQ(p.warm.ny, 0.8);
     } else {
       EXPECT_FALSE(p.warm.valid);
+    }
+  }
+}
+
+TEST(NearestInteger, EqualsNearbyintBitForBit) {
+  // Oracle: std::nearbyint in the default rounding mode. Ties (k + 1/2), signed zeros, values
+  // just below and above 2^52 and 2^53, random values over 60 binades, infinities and NaN.
+  std::vector<double> v{0.0,
+                        -0.0,
+                        0.3,
+                        -0.3,
+                        0.5,
+                        -0.5,
+                        1.5,
+                        -1.5,
+                        2.5,
+                        -2.5,
+                        0.49999999999999994,
+                        -0.49999999999999994,
+                        4503599627370495.5,
+                        -4503599627370495.5,
+                        4503599627370496.0,
+                        4503599627370497.0,
+                        9007199254740993.0,
+                        std::numeric_limits<double>::denorm_min(),
+                        std::numeric_limits<double>::max(),
+                        -std::numeric_limits<double>::max(),
+                        std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  for (int k = -2000; k <= 2000; ++k) {
+    v.push_back(k + 0.5);
+    v.push_back(std::nextafter(k + 0.5, 1e300));
+    v.push_back(std::nextafter(k + 0.5, -1e300));
+  }
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::uniform_int_distribution<int> e(-10, 50);
+  for (int k = 0; k < 200000; ++k) v.push_back(std::ldexp(u(rng), e(rng)));
+  for (double a : v)
+    ASSERT_EQ(std::bit_cast<std::uint64_t>(nearest_integer(a)),
+              std::bit_cast<std::uint64_t>(std::nearbyint(a)))
+        << "v = " << a;
+  EXPECT_TRUE(std::isnan(nearest_integer(std::nan(""))));
+}
+
+TEST(NeighbourList, TheListIsTheSameForAnyNumberOfChunksAndRunner) {
+  // The partner search split into chunks (run serially or on threads) gives the serial list:
+  // the same pairs, slots and carried-over warm starts, in the same order, bit for bit.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double L = 30.0, H = 20.0, skin = 0.3;
+  const std::int32_t n = 900, walls = 30;
+  std::vector<double> x, y, r;
+  for (std::int32_t i = 0; i < n; ++i) {
+    x.push_back(L * u(rng) + L * std::floor(4.0 * u(rng) - 2.0));
+    y.push_back(0.5 + (H - 1.0) * u(rng));
+    r.push_back(0.25 + 0.5 * u(rng));
+  }
+  for (std::int32_t w = 0; w < walls; ++w) {
+    x.push_back((w + 0.5) * L / walls);
+    y.push_back(w % 2 ? 0.0 : H);
+    r.push_back(0.5);
+  }
+  auto threaded = [](int chunks, auto&& job) {
+    std::vector<std::thread> t;
+    for (int c = 1; c < chunks; ++c) t.emplace_back([&job, c] { job(c); });
+    job(0);
+    for (auto& th : t) th.join();
+  };
+  auto build_twice = [&](NeighbourList& list, int chunks, bool on_threads) {
+    // Two builds: the second carries the first's warm starts over (set here by pair index).
+    std::vector<double> xm = x;
+    for (int pass = 0; pass < 2; ++pass) {
+      if (on_threads)
+        list.build(xm, y, r, n, L, skin, 0.1, chunks, threaded);
+      else
+        list.build(xm, y, r, n, L, skin, 0.1, chunks);
+      if (pass == 0) {
+        for (auto& p : list.pairs())
+          if ((p.i + p.j) % 3 == 0) p.warm.store(Vec2{0.6, 0.8 * (p.i % 2 ? 1.0 : -1.0)});
+        for (std::int32_t i = 0; i < n; ++i) xm[i] += 0.1 * skin * std::sin(1.3 * i);
+      }
+    }
+  };
+  NeighbourList serial;
+  build_twice(serial, 1, false);
+  ASSERT_GT(serial.pairs().size(), static_cast<std::size_t>(n));
+  for (int chunks : {2, 3, 7, 64}) {
+    for (bool on_threads : {false, true}) {
+      NeighbourList list;
+      build_twice(list, chunks, on_threads);
+      ASSERT_EQ(list.pairs().size(), serial.pairs().size()) << chunks;
+      for (std::size_t p = 0; p < serial.pairs().size(); ++p) {
+        const auto &a = list.pairs()[p], &b = serial.pairs()[p];
+        ASSERT_TRUE(a.i == b.i && a.j == b.j) << "pair " << p << ", " << chunks << " chunks";
+        ASSERT_EQ(a.warm.valid, b.warm.valid);
+        ASSERT_EQ(a.warm.ny, b.warm.ny);
+        ASSERT_EQ(list.slots()[p].a, serial.slots()[p].a);
+        ASSERT_EQ(list.slots()[p].b, serial.slots()[p].b);
+        ASSERT_EQ(list.slots()[p].shift, serial.slots()[p].shift);
+      }
+      EXPECT_EQ(list.order(), serial.order());
     }
   }
 }

@@ -284,7 +284,18 @@ class ContactForceField {
   }
   void force_rebuild(const state_type& x) {
     body_positions(x);
-    neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_);
+    if (threads_ == 1) {
+      neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_);
+      return;
+    }
+    // The partner search in one chunk per thread (the same list for any thread count).
+    neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_, threads_,
+                      [&](int chunks, auto&& job) {
+                        auto each = [&](int t) {
+                          if (t < chunks) job(t);
+                        };
+                        pool().run(each);
+                      });
   }
 
   /// Calls v(pair, pose_i, shape_j, pose_j, wall) for every listed pair whose bounding circles,
@@ -298,7 +309,7 @@ class ContactForceField {
       const Pose pose_i = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
       auto visit = [&](const auto& shape_j, Pose pose_j, bool wall) {
         double dx = pose_j.centre.x() - pose_i.centre.x();
-        const double shift = L * std::nearbyint(dx / L);
+        const double shift = L * nearest_integer(dx / L);
         dx -= shift;
         const double dy = pose_j.centre.y() - pose_i.centre.y();
         const double reach = radius_[i] + radius_[j] + reach_margin;
@@ -558,7 +569,7 @@ class ContactForceField {
         const Pose& pose_a = poses[slot.a];
         const Pose& image_b = poses[slot.b];
         const double shift =
-            cached ? slot.shift : L * std::nearbyint((image_b.centre.x() - pose_a.centre.x()) / L);
+            cached ? slot.shift : L * nearest_integer((image_b.centre.x() - pose_a.centre.x()) / L);
         const double dx = (image_b.centre.x() - shift) - pose_a.centre.x();
         const double dy = image_b.centre.y() - pose_a.centre.y();
         const double reach = radius[slot.a] + radius[slot.b];

@@ -49,10 +49,22 @@ struct PairSlot {
 
 class NeighbourList {
  public:
+  /// Runs job(c) for every chunk c in [0, chunks) serially (the default of build()).
+  struct SerialChunks {
+    template <class Job>
+    void operator()(int chunks, Job&& job) const {
+      for (int c = 0; c < chunks; ++c) job(c);
+    }
+  };
+
   /// x, y: centres of all bodies (flowing first, then walls); radius: bounding radii.
+  /// The partner search runs in `chunks` contiguous ranges of ranks, run_chunks(chunks, job)
+  /// calling job(c) for each c (in parallel or not); the chunks' pairs are joined in rank order,
+  /// so the list is the same, bit for bit, for any number of chunks and any runner.
+  template <class RunChunks = SerialChunks>
   void build(const std::vector<double>& x, const std::vector<double>& y,
              const std::vector<double>& radius, std::int32_t n_flowing, double box_length,
-             double skin, double margin) {
+             double skin, double margin, int chunks = 1, RunChunks&& run_chunks = {}) {
     const auto n = static_cast<std::int32_t>(x.size());
     skin_ = skin;
     double r_max = 0.0, y_min = infinity, y_max = -infinity;
@@ -83,15 +95,21 @@ class NeighbourList {
     members_.resize(n);
     fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
     for (std::int32_t k = 0; k < n; ++k) members_[fill_[cell_of_[k]]++] = k;
+    // Members of a cell are in body order, so its wall bodies (k >= n_flowing) come last.
+    wall_start_.assign(cell_start_.begin(), cell_start_.end() - 1);
+    for (std::int32_t k = 0; k < n_flowing; ++k) ++wall_start_[cell_of_[k]];
     // Ranks: flowing particles in cell order.
     order_.resize(n_flowing);
     rank_.resize(n_flowing);
+    body_rank_.resize(n);
     std::int32_t r = 0;
     for (std::int32_t m = 0; m < n; ++m)
       if (members_[m] < n_flowing) {
         order_[r] = members_[m];
         rank_[members_[m]] = r++;
       }
+    std::copy(rank_.begin(), rank_.end(), body_rank_.begin());
+    for (std::int32_t k = n_flowing; k < n; ++k) body_rank_[k] = k;  // walls keep their index
 
     // Index of the previous list by particle, for the warm-start carry-over.
     old_.swap(pairs_);
@@ -104,47 +122,27 @@ class NeighbourList {
     for (std::int32_t k = 0; k < static_cast<std::int32_t>(old_.size()); ++k)
       if (old_[k].i < n_flowing) old_index_[fill_[old_[k].i]++] = k;
 
-    pairs_.clear();
-    slots_.clear();
-    auto body_rank = [&](std::int32_t k) { return k < n_flowing ? rank_[k] : k; };
-    for (std::int32_t a = 0; a < n_flowing; ++a) {
-      const std::int32_t i = order_[a];
-      partners_.clear();
-      const int ix = cell_of_[i] % nx, iy = cell_of_[i] / nx;
-      for (int dy = -1; dy <= 1; ++dy) {
-        const int jy = iy + dy;
-        if (jy < 0 || jy >= ny) continue;
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int jx = ((ix + dx) % nx + nx) % nx;
-          const int c = jy * nx + jx;
-          for (std::int32_t m = cell_start_[c]; m < cell_start_[c + 1]; ++m) {
-            const std::int32_t k = members_[m];
-            if (k == i || body_rank(k) < a) continue;  // each pair once, from its lower rank
-            double ddx = x[k] - x[i];
-            ddx -= box_length * std::nearbyint(ddx / box_length);
-            const double ddy = y[k] - y[i];
-            const double reach = radius[i] + radius[k] + margin + skin;
-            if (ddx * ddx + ddy * ddy < reach * reach) partners_.push_back(body_rank(k));
-          }
-        }
-      }
-      std::sort(partners_.begin(), partners_.end());
-      partners_.erase(std::unique(partners_.begin(), partners_.end()), partners_.end());
-      for (std::int32_t b : partners_) {
-        const std::int32_t k = b < n_flowing ? order_[b] : b;
-        // User numbering: i < j for two flowing particles, the wall body second.
-        const bool swap = k < n_flowing && k < i;
-        NeighbourPair p{swap ? k : i, swap ? i : k, {}};
-        const double sdx = x[p.j] - x[p.i];
-        slots_.push_back(
-            {swap ? b : a, swap ? a : b, box_length * std::nearbyint(sdx / box_length)});
-        for (std::int32_t o = old_start_[p.i]; o < old_start_[p.i + 1]; ++o)
-          if (old_[old_index_[o]].j == p.j) {
-            p.warm = old_[old_index_[o]].warm;
-            break;
-          }
-        pairs_.push_back(p);
-      }
+    // Partner search, chunk by chunk over ranges of ranks (read-only on everything shared).
+    chunks = std::clamp(chunks, 1, std::max<std::int32_t>(1, n_flowing));
+    if (static_cast<int>(chunks_.size()) < chunks) chunks_.resize(static_cast<std::size_t>(chunks));
+    std::int32_t most = 0;
+    for (std::size_t c = 0; c + 1 < cell_start_.size(); ++c)
+      most = std::max(most, cell_start_[c + 1] - cell_start_[c]);
+    const Grid grid{
+        nx, ny, n_flowing, box_length, margin, skin, 9 * static_cast<std::size_t>(most)};
+    // Chunk 0 writes into the list itself, the others into their own buffers, appended after.
+    run_chunks(chunks, [&](int c) {
+      const auto a0 = static_cast<std::int32_t>(static_cast<long long>(n_flowing) * c / chunks);
+      const auto a1 =
+          static_cast<std::int32_t>(static_cast<long long>(n_flowing) * (c + 1) / chunks);
+      Chunk& ch = chunks_[static_cast<std::size_t>(c)];
+      search(grid, x, y, radius, a0, a1, c == 0 ? pairs_ : ch.pairs, c == 0 ? slots_ : ch.slots,
+             ch.partners);
+    });
+    for (int c = 1; c < chunks; ++c) {
+      const Chunk& ch = chunks_[static_cast<std::size_t>(c)];
+      pairs_.insert(pairs_.end(), ch.pairs.begin(), ch.pairs.end());
+      slots_.insert(slots_.end(), ch.slots.begin(), ch.slots.end());
     }
     // Remember reference positions for the displacement criterion.
     ref_x_ = x;
@@ -240,19 +238,107 @@ class NeighbourList {
   long generation() const { return generation_; }
   double skin() const { return skin_; }
 
+  /// Bytes held by the chunks' buffers (capacities).
+  std::size_t chunk_bytes() const {
+    std::size_t b = 0;
+    for (const Chunk& c : chunks_)
+      b += c.pairs.capacity() * sizeof(NeighbourPair) + c.slots.capacity() * sizeof(PairSlot) +
+           c.partners.capacity() * sizeof(std::int32_t);
+    return b;
+  }
   /// Bytes held by this list (capacities), for memory reports.
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return bytes(pairs_) + bytes(old_) + bytes(slots_) + bytes(cell_start_) + bytes(fill_) +
-           bytes(cell_of_) + bytes(members_) + bytes(partners_) + bytes(order_) + bytes(rank_) +
-           bytes(old_start_) + bytes(old_index_) + bytes(ref_x_) + bytes(ref_y_);
+           bytes(cell_of_) + bytes(members_) + bytes(wall_start_) + bytes(body_rank_) +
+           bytes(order_) + bytes(rank_) + bytes(old_start_) + bytes(old_index_) + bytes(ref_x_) +
+           bytes(ref_y_) + chunk_bytes();
   }
 
  private:
+  /// The cell grid of a build: nx by ny cells, bodies 0..n_flowing-1 flowing.
+  struct Grid {
+    int nx, ny;
+    std::int32_t n_flowing;
+    double box_length, margin, skin;
+    std::size_t max_candidates;  // 9 times the most bodies in one cell
+  };
+  /// One chunk's output (ranks [a0, a1); chunk 0 writes into pairs_ and slots_) and its scratch.
+  struct Chunk {
+    std::vector<NeighbourPair> pairs;
+    std::vector<PairSlot> slots;
+    std::vector<std::int32_t> partners;
+  };
+
+  /// Pairs of the flowing particles of ranks [a0, a1), each from its lower rank, in rank order
+  /// and, per particle, in the order of its partners' ranks; warm starts from the previous list.
+  void search(const Grid& grid, const std::vector<double>& x, const std::vector<double>& y,
+              const std::vector<double>& radius, std::int32_t a0, std::int32_t a1,
+              std::vector<NeighbourPair>& out_pairs, std::vector<PairSlot>& out_slots,
+              std::vector<std::int32_t>& partners) const {
+    const std::int32_t n_flowing = grid.n_flowing;
+    const int nx = grid.nx, ny = grid.ny;
+    const double box_length = grid.box_length;
+    out_pairs.clear();
+    out_slots.clear();
+    partners.resize(grid.max_candidates);  // every candidate is written before it is counted
+    for (std::int32_t a = a0; a < a1; ++a) {
+      const std::int32_t i = order_[a];
+      const int ix = cell_of_[i] % nx, iy = cell_of_[i] / nx;
+      // Ranks follow the cells, so a flowing partner of higher rank sits in this cell or a
+      // later one: of an earlier neighbour cell only the wall bodies are candidates. Candidates
+      // are written unconditionally and kept by advancing the count (no branch on the rank or
+      // the distance, which a branch predictor cannot learn).
+      const int ci = cell_of_[i];
+      std::size_t count = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        const int jy = iy + dy;
+        if (jy < 0 || jy >= ny) continue;
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int jx = ix + dx < 0 ? ix + dx + nx : (ix + dx >= nx ? ix + dx - nx : ix + dx);
+          const int c = jy * nx + jx;
+          const std::int32_t m0 = c < ci ? wall_start_[c] : cell_start_[c];
+          for (std::int32_t m = m0; m < cell_start_[c + 1]; ++m) {
+            const std::int32_t k = members_[m];
+            const std::int32_t b = body_rank_[k];
+            double ddx = x[k] - x[i];
+            ddx -= box_length * nearest_integer(ddx / box_length);
+            const double ddy = y[k] - y[i];
+            const double reach = radius[i] + radius[k] + grid.margin + grid.skin;
+            // each pair once, from its lower rank (k == i has b == a)
+            const bool keep = (b > a) & (ddx * ddx + ddy * ddy < reach * reach);
+            partners[count] = b;
+            count += keep;
+          }
+        }
+      }
+      std::int32_t* const first = partners.data();
+      std::sort(first, first + count);
+      std::int32_t* const last = std::unique(first, first + count);
+      for (const std::int32_t* pb = first; pb != last; ++pb) {
+        const std::int32_t b = *pb;
+        const std::int32_t k = b < n_flowing ? order_[b] : b;
+        // User numbering: i < j for two flowing particles, the wall body second.
+        const bool swap = k < n_flowing && k < i;
+        NeighbourPair p{swap ? k : i, swap ? i : k, {}};
+        const double sdx = x[p.j] - x[p.i];
+        out_slots.push_back(
+            {swap ? b : a, swap ? a : b, box_length * nearest_integer(sdx / box_length)});
+        for (std::int32_t o = old_start_[p.i]; o < old_start_[p.i + 1]; ++o)
+          if (old_[old_index_[o]].j == p.j) {
+            p.warm = old_[old_index_[o]].warm;
+            break;
+          }
+        out_pairs.push_back(p);
+      }
+    }
+  }
+
+  std::vector<Chunk> chunks_;
   std::vector<NeighbourPair> pairs_, old_;
   std::vector<PairSlot> slots_;
-  std::vector<std::int32_t> cell_start_, fill_, cell_of_, members_, partners_, order_, rank_,
-      old_start_, old_index_;
+  std::vector<std::int32_t> cell_start_, fill_, cell_of_, members_, wall_start_, order_, body_rank_,
+      rank_, old_start_, old_index_;
   std::vector<double> ref_x_, ref_y_;
   double skin_ = 0.0;
   bool shifts_cached_ = false;

@@ -20,6 +20,18 @@ inline Vec2 unit(double phi) { return {std::cos(phi), std::sin(phi)}; }
 /// The vector rotated by +90 degrees: (-y, x).
 inline Vec2 perp(const Vec2& v) { return {-v.y(), v.x()}; }
 
+/// std::nearbyint(v) in the default rounding mode (to nearest, ties to even), inline: for
+/// |v| < 2^52 the sum |v| + 2^52 lies where doubles are spaced by 1, so it rounds |v| to an
+/// integer and subtracting 2^52 again is exact; copysign keeps nearbyint's sign (also of a zero
+/// result, nearbyint(-0.3) = -0). |v| >= 2^52 (and inf, NaN) is returned as it is, as nearbyint
+/// does. On generic x86-64 std::nearbyint is a call into libm (the inline roundsd needs SSE4.1).
+inline double nearest_integer(double v) {
+  constexpr double two52 = 4503599627370496.0;  // 2^52
+  const double a = std::abs(v);
+  if (!(a < two52)) return v;
+  return std::copysign((a + two52) - two52, v);
+}
+
 /// Position and orientation of a body: centre, angle theta of its major axis from x (radians), and
 /// that axis as a unit vector, axis = (cos theta, sin theta), computed once by the constructor so
 /// that the pair routines need no trigonometry (geometry reads axis, never theta). Pose{} is the

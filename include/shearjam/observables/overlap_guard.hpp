@@ -65,7 +65,7 @@ void check_overlap_depth(const Sim& sim, double fraction, double b_min,
     const std::int32_t i = pair.i, j = pair.j;
     const Pose pose_i{Vec2{x[3 * i], x[3 * i + 1]}, x[3 * i + 2]};
     auto test = [&](const auto& shape_j, Pose pose_j, long id_j) {
-      pose_j.centre.x() -= L * std::nearbyint((pose_j.centre.x() - pose_i.centre.x()) / L);
+      pose_j.centre.x() -= L * nearest_integer((pose_j.centre.x() - pose_i.centre.x()) / L);
       WarmStart warm = pair.warm;
       const ContactGeometry g = contact(shapes[i], pose_i, shape_j, pose_j, &warm);
       const double delta = -g.signed_distance;
