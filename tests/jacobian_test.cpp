@@ -322,5 +322,53 @@ TEST(BackwardEulerJacobian, SymmetricPartIsPositiveDefiniteWithoutTheGeometricSt
   EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
 }
 
+TEST(BackwardEulerJacobian, ThePatternHoldsTheTouchingPairsOnlyAndIsMadeAgainWhenTheyChange) {
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  state_type z = packing_state();
+  const std::int32_t n = sys.particle_count();
+  const WallCoupling wc = sys.wall_coupling(z);
+  auto body = [&](int dof) { return dof < 3 * n ? dof / 3 : n; };  // n: the top wall
+  auto touching = [&](const BackwardEulerMatrix<>& M, int a, int b) {
+    for (const PairStiffness& p : M.contacts()) {
+      const int i = p.i, j = p.j < n ? p.j : n;
+      if ((i == a && j == b) || (i == b && j == a)) return true;
+    }
+    return false;
+  };
+  BackwardEulerMatrix<> M;
+  M.assemble(sys, z, 0.05, 0.0, true, wc);
+  ASSERT_EQ(M.pattern_builds(), 1);
+  // Every stored entry coupling two bodies belongs to a touching pair (the others add fill).
+  const auto& A = M.matrix();
+  int coupling_entries = 0;
+  for (int c = 0; c < A.outerSize(); ++c)
+    for (BackwardEulerMatrix<>::SparseMatrix::InnerIterator it(A, c); it; ++it) {
+      const int bi = body(static_cast<int>(it.row())), bj = body(static_cast<int>(it.col()));
+      if (bi == bj) continue;
+      ++coupling_entries;
+      ASSERT_TRUE(touching(M, bi, bj)) << "entry of bodies " << bi << ", " << bj;
+    }
+  EXPECT_GT(coupling_entries, 0);
+  // The same touching pairs at a nearby state: the pattern is kept.
+  for (std::int32_t i = 0; i < n; ++i) z[3 * i] += 1e-9 * std::sin(i);
+  M.assemble(sys, z, 0.05, 0.0, true, wc);
+  EXPECT_EQ(M.pattern_builds(), 1);
+  // A listed pair that did not touch is brought into contact: the pattern is made again.
+  const NeighbourPair* fresh = nullptr;
+  for (const NeighbourPair& p : sys.neighbours().pairs())
+    if (p.j < n && !touching(M, p.i, p.j)) {
+      fresh = &p;
+      break;
+    }
+  ASSERT_NE(fresh, nullptr);
+  const std::int32_t i = fresh->i, j = fresh->j;
+  z[3 * j] = z[3 * i] + 0.5 * (z[3 * j] - z[3 * i]);
+  z[3 * j + 1] = z[3 * i + 1] + 0.5 * (z[3 * j + 1] - z[3 * i + 1]);
+  M.assemble(sys, z, 0.05, 0.0, true, wc);
+  EXPECT_EQ(M.pattern_builds(), 2);
+  EXPECT_TRUE(touching(M, i, j));
+}
+
 }  // namespace
 }  // namespace shearjam

@@ -212,13 +212,6 @@ class OverdampedSystem {
         });
   }
 
-  /// The state entries of every listed pair (the sparsity pattern of the contact stiffness for the
-  /// current neighbour list, whether or not the pair touches).
-  void neighbour_pair_dofs(std::vector<std::array<std::int32_t, 6>>& out) const {
-    out.clear();
-    for (const auto& p : forces_.neighbours().pairs()) out.push_back(pair_dofs(p.i, p.j));
-  }
-
   /// Drag matrix, affine velocity and their derivatives of particle i at state x and shear rate
   /// gammadot (jacobian/drag_jacobian.hpp).
   DragTerms drag_terms(std::int32_t i, const state_type& x,

@@ -58,18 +58,17 @@
 
 namespace shearjam {
 
-/// A system an implicit step can linearise: its right-hand side, the stiffness of its contacts
-/// on the neighbour-list pattern, its drag terms and the coupling of its walls.
+/// A system an implicit step can linearise: its right-hand side, the stiffness of its touching
+/// pairs, its drag terms, the coupling of its walls and its neighbour list's reference positions.
 template <class Sys>
 concept ImplicitSystem = DisplacementRated<Sys> &&
     requires(Sys& s, const Sys& cs, const state_type& x, state_type& v,
-             std::vector<PairStiffness>& k, std::vector<std::array<std::int32_t, 6>>& d) {
+             std::vector<PairStiffness>& k) {
   s.evaluate(x, v, 0.0);
   s.contact_stiffness(x, true, k);
-  cs.neighbour_pair_dofs(d);
   { cs.drag_terms(std::int32_t{0}, x, 0.0) } -> std::convertible_to<DragTerms>;
   { cs.wall_coupling(x) } -> std::convertible_to<WallCoupling>;
-  { cs.neighbours().generation() } -> std::convertible_to<long>;
+  { cs.neighbours().reference_x() } -> std::convertible_to<const std::vector<double>&>;
   { cs.last_evaluation().shear_rate } -> std::convertible_to<double>;
   { cs.particle_count() } -> std::convertible_to<std::int32_t>;
   s.force_rebuild(x);

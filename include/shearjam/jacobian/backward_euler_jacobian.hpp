@@ -9,10 +9,11 @@
 //   u k^T: the stress-control coupling (rank one; zero under rate and pressure control)
 //   N: the orientation dependence of D and the derivatives of the affine velocity (non-symmetric,
 //      relative size strain per step; drag_block() of drag_jacobian.hpp has them).
-// This class assembles A (lower triangle) on a sparsity pattern fixed per neighbour-list build
-// (all listed pairs, touching or not), factorises it with the LinearSolver policy
-// (linear_solvers.hpp; default SimplicialLDLT, chosen by measurement; orderings and symbolic work
-// once per build), and solves (A + u k^T) x = b by Sherman-Morrison with two solves against the
+// This class assembles A (lower triangle) on the sparsity pattern of the touching pairs (made
+// again, with its ordering and symbolic analysis, only when the set of touching pairs changes;
+// the pairs of the neighbour list that do not touch would only add fill), factorises it with the
+// LinearSolver policy (linear_solvers.hpp; default SimplicialLDLT, chosen by measurement), and
+// solves (A + u k^T) x = b by Sherman-Morrison with two solves against the
 // one factorisation; N stays in the residual.
 // Fixed entries (the wall's under rate control, H under stress control) get a unit diagonal and
 // no coupling, so their correction is zero.
@@ -30,6 +31,7 @@
 #include <shearjam/jacobian/linear_solvers.hpp>
 #include <shearjam/jacobian/wall_coupling.hpp>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace shearjam {
@@ -58,9 +60,9 @@ class BackwardEulerMatrix {
     const std::int32_t N = wc.particles;
     const std::size_t n = z.size();
     free_ = free_entries(n, wc);
-    const long generation = sys.neighbours().generation();
-    if (!solver_.analysed() || generation != generation_ || n != size_ || free_ != pattern_free_)
-      build_pattern(sys, n);
+    sys.contact_stiffness(z, geometric, contacts_);
+    if (!solver_.analysed() || n != size_ || free_ != pattern_free_ || !same_contact_set())
+      build_pattern(n);
     std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
     coupled_ = wc.x_top_free();
     u_.setZero(static_cast<Eigen::Index>(n));
@@ -76,7 +78,6 @@ class BackwardEulerMatrix {
       at(w, w) += wc.x_top_free() ? wc.zeta_x / h : 1.0;
       at(w + 1, w + 1) += wc.height_free() ? wc.zeta_H / h : 1.0;
     }
-    sys.contact_stiffness(z, geometric, contacts_);
     const int w = 3 * N;
     for (const PairStiffness& p : contacts_) {
       for (int a = 0; a < 6; ++a) {
@@ -121,13 +122,26 @@ class BackwardEulerMatrix {
   const Eigen::VectorXd& low_rank_u() const { return u_; }
   const Eigen::VectorXd& low_rank_k() const { return k_; }
   const std::vector<char>& free() const { return free_; }
+  /// How often the pattern (and its ordering and symbolic analysis) was made.
   long pattern_builds() const { return pattern_builds_; }
+  /// A's lower triangle as stored (its pattern: diagonal blocks, wall entries, touching pairs).
+  const SparseMatrix& matrix() const { return A_; }
   Eigen::Index nonzeros() const { return A_.nonZeros(); }
 
  private:
-  /// Lower-triangle entries of all blocks any listed pair can fill, plus the diagonal blocks.
-  template <class System>
-  void build_pattern(System& sys, std::size_t n) {
+  /// Whether the touching pairs of the last assembly are those the pattern was built for (as a
+  /// set: the pattern and so the ordering depend on the set only, not on the list order).
+  bool same_contact_set() {
+    contact_set_.clear();
+    for (const PairStiffness& p : contacts_) contact_set_.push_back({p.i, p.j});
+    std::sort(contact_set_.begin(), contact_set_.end());
+    return contact_set_ == pattern_set_;
+  }
+
+  /// Lower-triangle entries of the diagonal blocks and of the blocks of the touching pairs.
+  /// The pattern is a function of the contact set alone (never of the history of the run), so
+  /// a run resumed from a checkpoint factorises with the same ordering as the run it continues.
+  void build_pattern(std::size_t n) {
     std::vector<Eigen::Triplet<double, int>> t;
     const int N = static_cast<int>(n / 3);
     for (int i = 0; i < N; ++i)
@@ -135,17 +149,19 @@ class BackwardEulerMatrix {
         for (int b = 0; b <= a; ++b) t.emplace_back(3 * i + a, 3 * i + b, 0.0);
     for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
       t.emplace_back(static_cast<int>(k), static_cast<int>(k), 0.0);
-    sys.neighbour_pair_dofs(pair_dofs_);
-    for (const auto& d : pair_dofs_)
+    for (const PairStiffness& p : contacts_) {
+      const auto& d = p.dof;
       for (int a = 0; a < 6; ++a)
         for (int b = 0; b < 6; ++b)
           if (d[a] >= 0 && d[b] >= 0 && free_[d[a]] && free_[d[b]] && d[a] >= d[b])
             t.emplace_back(d[a], d[b], 0.0);
+    }
     A_.resize(static_cast<int>(n), static_cast<int>(n));
     A_.setFromTriplets(t.begin(), t.end());
     A_.makeCompressed();
     solver_.analyze(A_);
-    generation_ = sys.neighbours().generation();
+    same_contact_set();  // contact_set_ of these contacts (the caller may not have made it)
+    pattern_set_ = contact_set_;
     size_ = n;
     pattern_free_ = free_;
     ++pattern_builds_;
@@ -168,8 +184,7 @@ class BackwardEulerMatrix {
   bool coupled_ = false;
   std::vector<char> free_, pattern_free_;
   std::vector<PairStiffness> contacts_;
-  std::vector<std::array<std::int32_t, 6>> pair_dofs_;
-  long generation_ = -1;
+  std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_;
   std::size_t size_ = 0;
   long pattern_builds_ = 0;
 };
