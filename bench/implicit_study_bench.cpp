@@ -276,10 +276,10 @@ int main(int argc, char** argv) {
             row(out, k, J, method + "_window", cap, first_rows(oi, oe.phi.size()));
           std::cerr << "  J " << J << " " << method << " cap " << cap << ": " << oi.cpu / oi.strain
                     << " s/strain, steps " << oi.steps << ", factorisations "
-                    << oi.stats.newton_iterations << ", chord iterations "
-                    << oi.stats.chord_iterations << " (" << oi.stats.chord_restarts
-                    << " refused), backtracks " << oi.stats.backtracks << ", geometric dropped "
-                    << oi.stats.geometric_dropped << ", rejected "
+                    << oi.stats.newton_iterations << ", patterns " << oi.stats.patterns
+                    << ", chord iterations " << oi.stats.chord_iterations << " ("
+                    << oi.stats.chord_restarts << " refused), backtracks " << oi.stats.backtracks
+                    << ", geometric dropped " << oi.stats.geometric_dropped << ", rejected "
                     << oi.stats.rejected_newton + oi.stats.rejected_contacts +
                            oi.stats.rejected_strain
                     << ", phi " << block_mean(oi.phi).first << " " << oi.error << "\n";

@@ -322,7 +322,7 @@ TEST(BackwardEulerJacobian, SymmetricPartIsPositiveDefiniteWithoutTheGeometricSt
   EXPECT_GT(es.eigenvalues().minCoeff(), 0.0);
 }
 
-TEST(BackwardEulerJacobian, ThePatternHoldsTheTouchingPairsOnlyAndIsMadeAgainWhenTheyChange) {
+TEST(BackwardEulerJacobian, ThePatternHoldsTheTouchingPairsOnlyAndIsMadeAgainForANewContact) {
   System sys = packing();
   sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
   state_type z = packing_state();
@@ -368,6 +368,43 @@ TEST(BackwardEulerJacobian, ThePatternHoldsTheTouchingPairsOnlyAndIsMadeAgainWhe
   M.assemble(sys, z, 0.05, 0.0, true, wc);
   EXPECT_EQ(M.pattern_builds(), 2);
   EXPECT_TRUE(touching(M, i, j));
+}
+
+TEST(BackwardEulerJacobian, AMatrixGivenThePatternMemorySolvesBitForBitAsTheOriginal) {
+  // The ordering is a function of the pattern, so a fresh matrix handed the pattern of one that
+  // kept pairs no longer touching factorises and solves exactly as that one does.
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  state_type z = packing_state();
+  const std::int32_t n = sys.particle_count();
+  const WallCoupling wc = sys.wall_coupling(z);
+  BackwardEulerMatrix<> M;
+  state_type apart = z;  // every particle a little farther from the centre: fewer contacts
+  for (std::int32_t i = 0; i < n; ++i) apart[3 * i] *= 1.002;
+  M.assemble(sys, z, 0.05, 0.0, true, wc);
+  const std::size_t touching_before = M.contacts().size();
+  M.assemble(sys, apart, 0.05, 0.0, true, wc);
+  ASSERT_LT(M.contacts().size(), touching_before);
+  ASSERT_EQ(M.pattern_builds(), 1) << "the first pattern covers the fewer contacts";
+  BackwardEulerMatrix<> fresh, plain;
+  fresh.restore_pattern(M.pattern_memory());
+  fresh.assemble(sys, apart, 0.05, 0.0, true, wc);
+  plain.assemble(sys, apart, 0.05, 0.0, true, wc);  // its own, smaller pattern
+  EXPECT_EQ(fresh.nonzeros(), M.nonzeros());
+  EXPECT_LT(plain.nonzeros(), M.nonzeros());
+  ASSERT_TRUE(M.factorize() && fresh.factorize() && plain.factorize());
+  Eigen::VectorXd b(static_cast<Eigen::Index>(z.size())), x1, x2, x3;
+  for (Eigen::Index k = 0; k < b.size(); ++k) b[k] = std::cos(0.7 * static_cast<double>(k));
+  ASSERT_TRUE(M.solve(b, x1) && fresh.solve(b, x2) && plain.solve(b, x3));
+  for (Eigen::Index k = 0; k < b.size(); ++k) ASSERT_EQ(x1[k], x2[k]) << "entry " << k;
+  EXPECT_LT((x1 - x3).cwiseAbs().maxCoeff(), 1e-9 * x1.cwiseAbs().maxCoeff());
+  // Control: the smaller pattern orders the elimination differently, so its round-off differs
+  // (which is why a resumed stepper must get the pattern back, not make its own).
+  EXPECT_NE(x1, x3);
+  // A malformed memory is refused.
+  std::vector<std::int64_t> bad = M.pattern_memory();
+  bad.pop_back();
+  EXPECT_THROW(fresh.restore_pattern(bad), std::runtime_error);
 }
 
 }  // namespace

@@ -212,6 +212,21 @@ class OverdampedSystem {
         });
   }
 
+  /// State entries of the coordinates of pair (i, j) (j >= n_: wall body j - n_): particle i ->
+  /// 3i..3i+2, a top-wall body -> (x_top, H), a bottom-wall body -> none (-1).
+  std::array<std::int32_t, 6> pair_dofs(std::int32_t i, std::int32_t j) const {
+    std::array<std::int32_t, 6> d{3 * i, 3 * i + 1, 3 * i + 2, -1, -1, -1};
+    if (j < n_) {
+      d[3] = 3 * j;
+      d[4] = 3 * j + 1;
+      d[5] = 3 * j + 2;
+    } else if (j - n_ >= forces_.bottom_wall_count()) {
+      d[3] = 3 * n_;
+      d[4] = 3 * n_ + 1;
+    }
+    return d;
+  }
+
   /// Drag matrix, affine velocity and their derivatives of particle i at state x and shear rate
   /// gammadot (jacobian/drag_jacobian.hpp).
   DragTerms drag_terms(std::int32_t i, const state_type& x,
@@ -272,20 +287,6 @@ class OverdampedSystem {
     } else {
       return Hydro::mobility(particles_.hydro[i], force, torque, unit(theta), u_f, gammadot);
     }
-  }
-
-  /// State entries of the coordinates of pair (i, j) (j >= n_: wall body j - n_).
-  std::array<std::int32_t, 6> pair_dofs(std::int32_t i, std::int32_t j) const {
-    std::array<std::int32_t, 6> d{3 * i, 3 * i + 1, 3 * i + 2, -1, -1, -1};
-    if (j < n_) {
-      d[3] = 3 * j;
-      d[4] = 3 * j + 1;
-      d[5] = 3 * j + 2;
-    } else if (j - n_ >= forces_.bottom_wall_count()) {
-      d[3] = 3 * n_;
-      d[4] = 3 * n_ + 1;
-    }
-    return d;
   }
 
   /// Throws NumericalError at the first non-finite entry of x. The pass that finds none is

@@ -69,6 +69,9 @@ concept ImplicitSystem = DisplacementRated<Sys> &&
   { cs.drag_terms(std::int32_t{0}, x, 0.0) } -> std::convertible_to<DragTerms>;
   { cs.wall_coupling(x) } -> std::convertible_to<WallCoupling>;
   { cs.neighbours().reference_x() } -> std::convertible_to<const std::vector<double>&>;
+  {
+    cs.pair_dofs(std::int32_t{0}, std::int32_t{1})
+    } -> std::convertible_to<std::array<std::int32_t, 6>>;
   { cs.last_evaluation().shear_rate } -> std::convertible_to<double>;
   { cs.particle_count() } -> std::convertible_to<std::int32_t>;
   s.force_rebuild(x);
@@ -87,6 +90,7 @@ struct ImplicitEulerStats {
   long backtracks = 0;
   long geometric_dropped = 0;  // steps that fell back to Gauss-Newton
   long rebuilds = 0;           // neighbour-list rebuilds forced at the start of a step
+  long patterns = 0;           // Newton-matrix patterns made (a contact outside the last one)
   double last_change_fraction = 0.0;
 };
 
@@ -187,7 +191,9 @@ class implicit_euler_stepper {
   const std::string& last_failure() const { return failure_; }
 
   /// Layout: reals = (known_rate, velocity...), integers = (have_velocity, have_contacts,
-  /// |all|, |strong|, all..., strong...).
+  /// |all|, |strong|, all..., strong..., the Newton matrix's pattern...). The pattern decides
+  /// the ordering of every factorisation, so it travels too (a memory without it, as written
+  /// before it was kept, recalls as no pattern).
   SteppingMemory memory() const {
     SteppingMemory m;
     m.reals.push_back(known_rate_);
@@ -196,6 +202,8 @@ class implicit_euler_stepper {
                   static_cast<std::int64_t>(start_.strong.size())};
     m.integers.insert(m.integers.end(), start_.all.begin(), start_.all.end());
     m.integers.insert(m.integers.end(), start_.strong.begin(), start_.strong.end());
+    const std::vector<std::int64_t> pattern = matrix_.pattern_memory();
+    m.integers.insert(m.integers.end(), pattern.begin(), pattern.end());
     return m;
   }
   void recall(const SteppingMemory& m) {
@@ -203,14 +211,16 @@ class implicit_euler_stepper {
     if (m.reals.empty() || m.integers.size() < 4) bad();
     const auto n_all = static_cast<std::size_t>(m.integers[2]);
     const auto n_strong = static_cast<std::size_t>(m.integers[3]);
-    if (m.integers.size() != 4 + n_all + n_strong) bad();
+    if (m.integers.size() < 4 + n_all + n_strong) bad();
     known_rate_ = m.reals[0];
     have_velocity_ = m.integers[0] != 0;
     have_contacts_ = m.integers[1] != 0;
     velocity_.assign(m.reals.begin() + 1, m.reals.end());
     if (have_velocity_ == velocity_.empty()) bad();
     start_.all.assign(m.integers.begin() + 4, m.integers.begin() + 4 + n_all);
-    start_.strong.assign(m.integers.begin() + 4 + n_all, m.integers.end());
+    const auto strong_end = m.integers.begin() + static_cast<std::ptrdiff_t>(4 + n_all + n_strong);
+    start_.strong.assign(m.integers.begin() + 4 + n_all, strong_end);
+    matrix_.restore_pattern(std::vector<std::int64_t>(strong_end, m.integers.end()));
   }
 
  private:
@@ -349,6 +359,7 @@ class implicit_euler_stepper {
       auto factorize_here = [&]() {
         ++stats_.newton_iterations;
         matrix_.assemble(sys, z_, h, g, geometric, wc);
+        stats_.patterns = matrix_.pattern_builds();
         if (matrix_.factorize()) return true;
         if (geometric) {
           geometric = false;

@@ -61,8 +61,20 @@ class BackwardEulerMatrix {
     const std::size_t n = z.size();
     free_ = free_entries(n, wc);
     sys.contact_stiffness(z, geometric, contacts_);
-    if (!solver_.analysed() || n != size_ || free_ != pattern_free_ || !same_contact_set())
-      build_pattern(n);
+    make_contact_set();
+    // The pattern is kept while it covers every touching pair (pairs that came apart stay in it
+    // as zeros); otherwise it is made again for the touching pairs of now.
+    const bool covers = n == size_ && free_ == pattern_free_ &&
+                        std::includes(pattern_set_.begin(), pattern_set_.end(),
+                                      contact_set_.begin(), contact_set_.end());
+    if (!covers) {
+      pattern_set_ = contact_set_;
+      size_ = n;
+      pattern_free_ = free_;
+      build_pattern(sys);
+    } else if (!solver_.analysed()) {
+      build_pattern(sys);  // a copy or a recalled pattern: the same pattern, the same ordering
+    }
     std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
     coupled_ = wc.x_top_free();
     u_.setZero(static_cast<Eigen::Index>(n));
@@ -122,6 +134,55 @@ class BackwardEulerMatrix {
   const Eigen::VectorXd& low_rank_u() const { return u_; }
   const Eigen::VectorXd& low_rank_k() const { return k_; }
   const std::vector<char>& free() const { return free_; }
+  /// The pattern as plain integers, for a stepper's checkpointed memory: (size, |fixed|,
+  /// |pairs|, the fixed state entries..., i, j of every pair...); empty before the first
+  /// assembly. The ordering, and so every factorisation, is a function of the pattern alone, so
+  /// a matrix given it back (restore_pattern) factorises as the one it was taken from.
+  std::vector<std::int64_t> pattern_memory() const {
+    std::vector<std::int64_t> m;
+    if (size_ == 0) return m;
+    std::vector<std::int64_t> fixed;
+    for (std::size_t k = 0; k < pattern_free_.size(); ++k)
+      if (!pattern_free_[k]) fixed.push_back(static_cast<std::int64_t>(k));
+    m = {static_cast<std::int64_t>(size_), static_cast<std::int64_t>(fixed.size()),
+         static_cast<std::int64_t>(pattern_set_.size())};
+    m.insert(m.end(), fixed.begin(), fixed.end());
+    for (const auto& [i, j] : pattern_set_) {
+      m.push_back(i);
+      m.push_back(j);
+    }
+    return m;
+  }
+  /// Takes back pattern_memory() (an empty one: no pattern); the next assembly analyses it.
+  /// Throws std::runtime_error when it is malformed.
+  void restore_pattern(const std::vector<std::int64_t>& m) {
+    const auto bad = [] { throw std::runtime_error("Newton matrix: malformed pattern memory"); };
+    solver_ = LinearSolver{};
+    size_ = 0;
+    pattern_free_.clear();
+    pattern_set_.clear();
+    if (m.empty()) return;
+    if (m.size() < 3 || m[0] <= 0 || m[1] < 0 || m[2] < 0) bad();
+    const auto n = static_cast<std::size_t>(m[0]), nf = static_cast<std::size_t>(m[1]),
+               np = static_cast<std::size_t>(m[2]);
+    if (m.size() != 3 + nf + 2 * np) bad();
+    std::vector<char> f(n, 1);
+    for (std::size_t k = 0; k < nf; ++k) {
+      if (m[3 + k] < 0 || static_cast<std::size_t>(m[3 + k]) >= n) bad();
+      f[static_cast<std::size_t>(m[3 + k])] = 0;
+    }
+    std::vector<std::pair<std::int32_t, std::int32_t>> set;
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::int64_t i = m[3 + nf + 2 * k], j = m[4 + nf + 2 * k];
+      if (i < 0 || j <= i || 3 * i + 2 >= static_cast<std::int64_t>(n)) bad();
+      set.push_back({static_cast<std::int32_t>(i), static_cast<std::int32_t>(j)});
+    }
+    if (!std::is_sorted(set.begin(), set.end())) bad();
+    size_ = n;
+    pattern_free_ = std::move(f);
+    pattern_set_ = std::move(set);
+  }
+
   /// How often the pattern (and its ordering and symbolic analysis) was made.
   long pattern_builds() const { return pattern_builds_; }
   /// A's lower triangle as stored (its pattern: diagonal blocks, wall entries, touching pairs).
@@ -129,41 +190,36 @@ class BackwardEulerMatrix {
   Eigen::Index nonzeros() const { return A_.nonZeros(); }
 
  private:
-  /// Whether the touching pairs of the last assembly are those the pattern was built for (as a
-  /// set: the pattern and so the ordering depend on the set only, not on the list order).
-  bool same_contact_set() {
+  /// The touching pairs of the last assembly as a sorted set of (i, j).
+  void make_contact_set() {
     contact_set_.clear();
     for (const PairStiffness& p : contacts_) contact_set_.push_back({p.i, p.j});
     std::sort(contact_set_.begin(), contact_set_.end());
-    return contact_set_ == pattern_set_;
   }
 
-  /// Lower-triangle entries of the diagonal blocks and of the blocks of the touching pairs.
-  /// The pattern is a function of the contact set alone (never of the history of the run), so
-  /// a run resumed from a checkpoint factorises with the same ordering as the run it continues.
-  void build_pattern(std::size_t n) {
-    std::vector<Eigen::Triplet<double, int>> t;
+  /// Lower-triangle entries of the diagonal blocks, the wall entries and the blocks of the pairs
+  /// in pattern_set_ (their state entries from the system's pair_dofs).
+  template <class System>
+  void build_pattern(const System& sys) {
+    const std::size_t n = size_;
+    triplets_.clear();
     const int N = static_cast<int>(n / 3);
     for (int i = 0; i < N; ++i)
       for (int a = 0; a < 3; ++a)
-        for (int b = 0; b <= a; ++b) t.emplace_back(3 * i + a, 3 * i + b, 0.0);
+        for (int b = 0; b <= a; ++b) triplets_.emplace_back(3 * i + a, 3 * i + b, 0.0);
     for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
-      t.emplace_back(static_cast<int>(k), static_cast<int>(k), 0.0);
-    for (const PairStiffness& p : contacts_) {
-      const auto& d = p.dof;
+      triplets_.emplace_back(static_cast<int>(k), static_cast<int>(k), 0.0);
+    for (const auto& [i, j] : pattern_set_) {
+      const std::array<std::int32_t, 6> d = sys.pair_dofs(i, j);
       for (int a = 0; a < 6; ++a)
         for (int b = 0; b < 6; ++b)
-          if (d[a] >= 0 && d[b] >= 0 && free_[d[a]] && free_[d[b]] && d[a] >= d[b])
-            t.emplace_back(d[a], d[b], 0.0);
+          if (d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b])
+            triplets_.emplace_back(d[a], d[b], 0.0);
     }
     A_.resize(static_cast<int>(n), static_cast<int>(n));
-    A_.setFromTriplets(t.begin(), t.end());
+    A_.setFromTriplets(triplets_.begin(), triplets_.end());
     A_.makeCompressed();
     solver_.analyze(A_);
-    same_contact_set();  // contact_set_ of these contacts (the caller may not have made it)
-    pattern_set_ = contact_set_;
-    size_ = n;
-    pattern_free_ = free_;
     ++pattern_builds_;
   }
 
@@ -185,6 +241,7 @@ class BackwardEulerMatrix {
   std::vector<char> free_, pattern_free_;
   std::vector<PairStiffness> contacts_;
   std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_;
+  std::vector<Eigen::Triplet<double, int>> triplets_;
   std::size_t size_ = 0;
   long pattern_builds_ = 0;
 };
