@@ -304,9 +304,20 @@ class ContactForceField {
   void visit_pairs(const std::vector<Shape>& shapes, const state_type& x, double reach_margin,
                    Visitor&& v) {
     const double L = boundary_.length();
+    // One pose per body (its orientation's sincos once, not once per pair it is in).
+    visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
+    for (std::int32_t i = 0; i < n_; ++i)
+      visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    if constexpr (has_walls) {
+      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
+        Pose p = wall_base_[w];  // wall_pose(x, w) without its sincos (the same values)
+        if (w >= n_bottom_) p.centre += Vec2{x[3 * n_], x[3 * n_ + 1]};
+        visit_poses_[n_ + w] = p;
+      }
+    }
     for (NeighbourPair& pair : neighbours_.pairs()) {
       const std::int32_t i = pair.i, j = pair.j;
-      const Pose pose_i = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+      const Pose& pose_i = visit_poses_[i];
       auto visit = [&](const auto& shape_j, Pose pose_j, bool wall) {
         double dx = pose_j.centre.x() - pose_i.centre.x();
         const double shift = L * nearest_integer(dx / L);
@@ -318,9 +329,9 @@ class ContactForceField {
         v(pair, pose_i, shape_j, pose_j, wall);
       };
       if (j < n_) {
-        visit(shapes[j], make_pose(x[3 * j], x[3 * j + 1], x[3 * j + 2]), false);
+        visit(shapes[j], visit_poses_[j], false);
       } else if constexpr (has_walls) {
-        visit(wall_shape(j - n_), wall_pose(x, j - n_), true);
+        visit(wall_shape(j - n_), visit_poses_[j], true);
       }
     }
   }
@@ -397,7 +408,7 @@ class ContactForceField {
            bytes(body_y_) + bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) +
            bytes(ranked_) + bytes(rfx_) + bytes(rfy_) + bytes(rtorque_) + bytes(rcount_) +
            bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) +
-           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_);
+           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_);
   }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x.
@@ -705,6 +716,7 @@ class ContactForceField {
   std::vector<std::int32_t> contact_count_;
   // Rank-ordered working arrays (flowing particles by rank, then the walls).
   std::vector<Pose> ranked_, wall_base_;
+  std::vector<Pose> visit_poses_;  // visit_pairs' poses by body (empty unless it is used)
   std::vector<wall_shape_type> wall_shapes_;
   std::vector<double> radius_ranked_, rfx_, rfy_, rtorque_;
   std::vector<std::int32_t> rcount_;
