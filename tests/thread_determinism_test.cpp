@@ -10,6 +10,10 @@
 #include <new>
 
 #include <bench/peers/scene.hpp>
+#include <boost/numeric/odeint/algebra/default_operations.hpp>
+#include <policies/integrator/parallel_algebra.hpp>
+#include <random>
+#include <thread>
 
 namespace {
 std::atomic<long> allocations{0};
@@ -153,6 +157,47 @@ TYPED_TEST(PairLoop, TheSumsMatchAPlainSerialLoopOfContactCallsOverThePairs) {
     else
       EXPECT_EQ(sys.contact_forces().torque()[i], 0.0) << i;
   }
+}
+
+TEST(ParallelAlgebra, TheSplitStateUpdateEqualsOdeintsRangeAlgebraBitForBit) {
+  // Euler's x <- x + dt f and RK4's last stage x <- x + dt (k1 + 2 k2 + 2 k3 + k4) / 6, split
+  // over three threads in uneven ranges, against odeint's serial range_algebra.
+  namespace ode = boost::numeric::odeint;
+  using Ops = ode::default_operations;
+  const std::size_t n = 3 * ParallelRangeAlgebra::parallel_threshold + 7;
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<std::vector<double>> k(5, std::vector<double>(n));
+  for (auto& v : k)
+    for (double& e : v) e = g(rng);
+  std::atomic<int> calls{0};
+  ParallelRangeAlgebra par;
+  par.runner = [&](std::size_t count, const std::function<void(std::size_t, std::size_t)>& job) {
+    ++calls;
+    const std::size_t c1 = count / 5, c2 = count / 2;
+    std::thread a([&] { job(0, c1); }), b([&] { job(c1, c2); });
+    job(c2, count);
+    a.join();
+    b.join();
+  };
+  const double dt = 0.0137;
+  std::vector<double> x1 = k[0], x2 = k[0], y1(n), y2(n);
+  ode::range_algebra::for_each3(x1, x1, k[1], Ops::scale_sum2<double, double>(1.0, dt));
+  par.for_each3(x2, x2, k[1], Ops::scale_sum2<double, double>(1.0, dt));
+  ode::range_algebra::for_each6(y1, x1, k[1], k[2], k[3], k[4],
+                                Ops::scale_sum5<double, double, double, double, double>(
+                                    1.0, dt / 6.0, dt / 3.0, dt / 3.0, dt / 6.0));
+  par.for_each6(y2, x2, k[1], k[2], k[3], k[4],
+                Ops::scale_sum5<double, double, double, double, double>(1.0, dt / 6.0, dt / 3.0,
+                                                                        dt / 3.0, dt / 6.0));
+  EXPECT_EQ(calls.load(), 2) << "both updates were split";
+  EXPECT_TRUE(same_bits(x1, x2));
+  EXPECT_TRUE(same_bits(y1, y2));
+  // Below the threshold the runner is not used.
+  std::vector<double> small(10, 1.0), d(10, 2.0);
+  par.for_each3(small, small, d, Ops::scale_sum2<double, double>(1.0, dt));
+  EXPECT_EQ(calls.load(), 2);
+  EXPECT_EQ(small[3], 1.0 + dt * 2.0);
 }
 
 TEST(Allocation, TheRightHandSideAllocatesNothingOnceWarm) {

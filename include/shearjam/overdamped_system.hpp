@@ -170,6 +170,15 @@ class OverdampedSystem {
     return rate;
   }
 
+  /// Calls f(begin, end) on contiguous ranges of [0, count) on the right-hand side's threads
+  /// (serially below its particle threshold): the integrators' element-wise state updates.
+  template <class F>
+  void run_state_ranges(std::size_t count, F&& f) {
+    forces_.parallel_ranges(static_cast<std::int32_t>(count), [&](std::int32_t b, std::int32_t e) {
+      f(static_cast<std::size_t>(b), static_cast<std::size_t>(e));
+    });
+  }
+
   /// Threads of the right-hand side (the results do not depend on it).
   /// min_particles: below it one thread does the work (see ContactForceField::set_threads).
   void set_threads(int threads, std::int32_t min_particles = 4096) {

@@ -1,11 +1,13 @@
 // Fixed-step Runge-Kutta policies on Boost.Odeint: explicit Euler (order 1, one force evaluation
-// per step, what LAMMPS-style DEM does) and classical RK4 (order 4, four evaluations).
+// per step, what LAMMPS-style DEM does) and classical RK4 (order 4, four evaluations). Their
+// state updates run on the system's threads (parallel_algebra.hpp; the same bits for any count).
 #pragma once
 
 #include <boost/numeric/odeint/stepper/euler.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <functional>
 #include <policies/integrator/integrator_concept.hpp>
+#include <policies/integrator/parallel_algebra.hpp>
 
 namespace shearjam {
 
@@ -22,6 +24,12 @@ class FixedStepping {
     const double remaining = t_limit - t;
     const bool last = remaining <= dt_ * (1.0 + 1e-9);
     const double h = last ? remaining : dt_;
+    if constexpr (requires {
+                    sys.run_state_ranges(std::size_t{0}, [](std::size_t, std::size_t) {});
+                  })
+      stepper_.algebra().runner = [&sys](std::size_t n, const auto& job) {
+        sys.run_state_ranges(n, job);
+      };
     stepper_.do_step(std::ref(sys), x, t, h);
     t = last ? t_limit : t + h;
     last_dt_ = h;
@@ -43,7 +51,8 @@ struct Euler {
   static constexpr std::string_view name = "euler";
   static constexpr bool is_adaptive = false;
   static constexpr int order = 1;
-  using stepping = detail::FixedStepping<boost::numeric::odeint::euler<state_type>>;
+  using stepping = detail::FixedStepping<
+      boost::numeric::odeint::euler<state_type, double, state_type, double, ParallelRangeAlgebra>>;
 };
 
 /// Classical fourth-order Runge-Kutta.
@@ -51,7 +60,9 @@ struct RungeKutta4 {
   static constexpr std::string_view name = "runge_kutta4";
   static constexpr bool is_adaptive = false;
   static constexpr int order = 4;
-  using stepping = detail::FixedStepping<boost::numeric::odeint::runge_kutta4<state_type>>;
+  using stepping =
+      detail::FixedStepping<boost::numeric::odeint::runge_kutta4<state_type, double, state_type,
+                                                                 double, ParallelRangeAlgebra>>;
 };
 
 static_assert(IntegratorPolicy<Euler> && IntegratorPolicy<RungeKutta4>);
