@@ -18,23 +18,34 @@
 namespace shearjam {
 namespace {
 
+/// Centres and bounding radii of n flowing bodies at random in a strip of length L and height H
+/// (unwrapped x, some far outside [0, L), as states are never wrapped), then `walls` wall bodies
+/// alternating between y = H and y = 0.
+struct Bodies {
+  std::vector<double> x, y, r;
+};
+Bodies random_strip(std::mt19937_64& rng, std::int32_t n, std::int32_t walls, double L, double H) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Bodies b;
+  for (std::int32_t i = 0; i < n; ++i) {
+    b.x.push_back(L * u(rng) + L * std::floor(4.0 * u(rng) - 2.0));
+    b.y.push_back(0.5 + (H - 1.0) * u(rng));
+    b.r.push_back(0.25 + 0.5 * u(rng));
+  }
+  for (std::int32_t w = 0; w < walls; ++w) {
+    b.x.push_back((w + 0.5) * L / walls);
+    b.y.push_back(w % 2 ? 0.0 : H);
+    b.r.push_back(0.5);
+  }
+  return b;
+}
+
 TEST(NeighbourList, AfterDisplacementsBelowHalfTheSkinEveryPairInReachIsListed) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double L = 20.0, H = 15.0, skin = 0.4;
   const std::int32_t n = 300, walls = 20;
-  std::vector<double> x, y, r;
-  for (std::int32_t i = 0; i < n; ++i) {
-    // Unwrapped positions: some far outside [0, L), as states are never wrapped.
-    x.push_back(L * u(rng) + L * std::floor(4.0 * u(rng) - 2.0));
-    y.push_back(0.5 + (H - 1.0) * u(rng));
-    r.push_back(0.25 + 0.5 * u(rng));
-  }
-  for (std::int32_t w = 0; w < walls; ++w) {
-    x.push_back((w + 0.5) * L / walls);
-    y.push_back(w % 2 ? 0.0 : H);
-    r.push_back(0.5);
-  }
+  auto [x, y, r] = random_strip(rng, n, walls, L, H);
   int seam_pairs = 0;
   for (int trial = 0; trial < 5; ++trial) {
     NeighbourList list;
@@ -218,20 +229,9 @@ TEST(NeighbourList, TheListIsTheSameForAnyNumberOfChunksAndRunner) {
   // The partner search split into chunks (run serially or on threads) gives the serial list:
   // the same pairs, slots and carried-over warm starts, in the same order, bit for bit.
   std::mt19937_64 rng(11);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   const double L = 30.0, H = 20.0, skin = 0.3;
   const std::int32_t n = 900, walls = 30;
-  std::vector<double> x, y, r;
-  for (std::int32_t i = 0; i < n; ++i) {
-    x.push_back(L * u(rng) + L * std::floor(4.0 * u(rng) - 2.0));
-    y.push_back(0.5 + (H - 1.0) * u(rng));
-    r.push_back(0.25 + 0.5 * u(rng));
-  }
-  for (std::int32_t w = 0; w < walls; ++w) {
-    x.push_back((w + 0.5) * L / walls);
-    y.push_back(w % 2 ? 0.0 : H);
-    r.push_back(0.5);
-  }
+  const auto [x, y, r] = random_strip(rng, n, walls, L, H);
   auto threaded = [](int chunks, auto&& job) {
     std::vector<std::thread> t;
     for (int c = 1; c < chunks; ++c) t.emplace_back([&job, c] { job(c); });
