@@ -40,6 +40,21 @@ Bodies random_strip(std::mt19937_64& rng, std::int32_t n, std::int32_t walls, do
   return b;
 }
 
+/// Brute force: f(i, j, dx) for every flowing body i and every body j > i (walls included) whose
+/// bounding circles overlap at the nearest periodic image, dx the x distance at that image.
+template <class F>
+void for_each_pair_in_reach(const std::vector<double>& x, const std::vector<double>& y,
+                            const std::vector<double>& r, std::int32_t n, double L, F&& f) {
+  const auto bodies = static_cast<std::int32_t>(x.size());
+  for (std::int32_t i = 0; i < n; ++i)
+    for (std::int32_t j = i + 1; j < bodies; ++j) {
+      double dx = x[j] - x[i];
+      dx -= L * std::nearbyint(dx / L);
+      const double dy = y[j] - y[i], reach = r[i] + r[j];
+      if (dx * dx + dy * dy < reach * reach) f(i, j, dx);
+    }
+}
+
 TEST(NeighbourList, AfterDisplacementsBelowHalfTheSkinEveryPairInReachIsListed) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -72,15 +87,10 @@ TEST(NeighbourList, AfterDisplacementsBelowHalfTheSkinEveryPairInReachIsListed) 
       ASSERT_TRUE(list.shifts_cached());
       EXPECT_EQ(slots[p].shift, L * std::nearbyint(dx / L));
     }
-    for (std::int32_t i = 0; i < n; ++i)
-      for (std::int32_t j = i + 1; j < n + walls; ++j) {
-        double dx = xm[j] - xm[i];
-        dx -= L * std::nearbyint(dx / L);
-        const double dy = ym[j] - ym[i], reach = r[i] + r[j];
-        if (dx * dx + dy * dy >= reach * reach) continue;
-        EXPECT_TRUE(listed.count({i, j})) << "missed pair " << i << " " << j;
-        if (std::abs(xm[j] - xm[i] - dx) > 0.5 * L) ++seam_pairs;
-      }
+    for_each_pair_in_reach(xm, ym, r, n, L, [&](std::int32_t i, std::int32_t j, double dx) {
+      EXPECT_TRUE(listed.count({i, j})) << "missed pair " << i << " " << j;
+      if (std::abs(xm[j] - xm[i] - dx) > 0.5 * L) ++seam_pairs;
+    });
     x = xm;
     y = ym;
   }
@@ -140,16 +150,11 @@ TEST(NeighbourList, UnderShearEveryPairInReachIsListedUntilTheAffineCriterionAsk
       const double dx = xm[pairs[p].j] - xm[pairs[p].i];
       EXPECT_EQ(slots[p].shift, L * std::nearbyint(dx / L)) << "stale periodic image";
     }
-    for (std::int32_t i = 0; i < n; ++i)
-      for (std::int32_t j = i + 1; j < n + walls; ++j) {
-        double dx = xm[j] - xm[i];
-        dx -= L * std::nearbyint(dx / L);
-        const double dy = ym[j] - ym[i], reach = r[i] + r[j];
-        if (dx * dx + dy * dy >= reach * reach) continue;
-        ++checked;
-        EXPECT_TRUE(listed.count({i, j}))
-            << "missed pair " << i << " " << j << " at strain " << dgamma;
-      }
+    for_each_pair_in_reach(xm, ym, r, n, L, [&](std::int32_t i, std::int32_t j, double) {
+      ++checked;
+      EXPECT_TRUE(listed.count({i, j}))
+          << "missed pair " << i << " " << j << " at strain " << dgamma;
+    });
   }
   EXPECT_GT(checked, 1000) << "too few pairs in reach: the test is vacuous";
 }

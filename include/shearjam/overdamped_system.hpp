@@ -107,6 +107,11 @@ class OverdampedSystem {
     force_rebuild(x);
     return true;
   }
+  /// Largest displacement of any body since the last neighbour-list build (+infinity when the
+  /// list was built for other bodies; ContactForceField::displacement_since_build).
+  double displacement_since_build(const state_type& x) {
+    return forces_.displacement_since_build(x);
+  }
   void force_rebuild(const state_type& x) {
     check_state(x, record_.time);
     forces_.force_rebuild(x);

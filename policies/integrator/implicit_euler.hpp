@@ -59,7 +59,8 @@
 namespace shearjam {
 
 /// A system an implicit step can linearise: its right-hand side, the stiffness of its touching
-/// pairs, its drag terms, the coupling of its walls and its neighbour list's reference positions.
+/// pairs, its drag terms, the coupling of its walls and how far its bodies moved since the last
+/// neighbour-list build.
 template <class Sys>
 concept ImplicitSystem = DisplacementRated<Sys> &&
     requires(Sys& s, const Sys& cs, const state_type& x, state_type& v,
@@ -68,7 +69,8 @@ concept ImplicitSystem = DisplacementRated<Sys> &&
   s.contact_stiffness(x, true, k);
   { cs.drag_terms(std::int32_t{0}, x, 0.0) } -> std::convertible_to<DragTerms>;
   { cs.wall_coupling(x) } -> std::convertible_to<WallCoupling>;
-  { cs.neighbours().reference_x() } -> std::convertible_to<const std::vector<double>&>;
+  { s.displacement_since_build(x) } -> std::convertible_to<double>;
+  { cs.neighbours().skin() } -> std::convertible_to<double>;
   {
     cs.pair_dofs(std::int32_t{0}, std::int32_t{1})
     } -> std::convertible_to<std::array<std::int32_t, 6>>;
@@ -428,23 +430,8 @@ class implicit_euler_stepper {
   /// plain test, stricter than the hosts' affine one, NeighbourList::outgrown: a tall sheared
   /// box rebuilds more often under implicit Euler than it must; never too seldom).
   template <class Sys>
-  static bool inside_skin(const Sys& sys, const state_type& z) {
-    const auto& nl = sys.neighbours();
-    const auto& rx = nl.reference_x();
-    const auto& ry = nl.reference_y();
-    const std::int32_t N = sys.particle_count();
-    if (rx.size() != static_cast<std::size_t>(N + sys.wall_count())) return false;
-    double d2 = 0.0;
-    for (std::int32_t i = 0; i < N; ++i) {
-      const double dx = z[3 * i] - rx[i], dy = z[3 * i + 1] - ry[i];
-      d2 = std::max(d2, dx * dx + dy * dy);
-    }
-    for (std::int32_t w = 0; w < sys.wall_count(); ++w) {
-      const Vec2 c = sys.wall_pose(z, w).centre;
-      const double dx = c.x() - rx[N + w], dy = c.y() - ry[N + w];
-      d2 = std::max(d2, dx * dx + dy * dy);
-    }
-    return 2.0 * std::sqrt(d2) <= nl.skin();
+  static bool inside_skin(Sys& sys, const state_type& z) {
+    return 2.0 * sys.displacement_since_build(z) <= sys.neighbours().skin();
   }
 
   /// The contacts of a state: all (overlap > 0) and the established ones (overlap above 1% of the

@@ -258,19 +258,25 @@ class ContactForceField {
   /// dgamma since the build, read off the top wall (the bottom wall lies on y = 0), so that a
   /// tall sheared box does not rebuild for the flow itself (NeighbourList::outgrown).
   bool needs_rebuild(const state_type& x) {
-    const auto& rx = neighbours_.reference_x();
-    const auto& ry = neighbours_.reference_y();
-    if (rx.size() != static_cast<std::size_t>(n_ + n_bottom_ + n_top_) ||
-        neighbours_.skin() != skin_)
-      return true;
+    if (neighbours_.skin() != skin_) return true;
     double dgamma = 0.0;
     if constexpr (has_walls) {
-      if (n_top_ > 0) {
+      if (n_top_ > 0 &&
+          neighbours_.reference_y().size() == static_cast<std::size_t>(n_ + wall_count())) {
         const std::int32_t w = n_bottom_;  // the first top-wall body
-        const double H0 = ry[n_ + w] - boundary_.top[0].y;
-        if (H0 > 0.0) dgamma = (wall_centre(x, w).x() - rx[n_ + w]) / H0;
+        const double H0 = neighbours_.reference_y()[n_ + w] - boundary_.top[0].y;
+        if (H0 > 0.0) dgamma = (wall_centre(x, w).x() - neighbours_.reference_x()[n_ + w]) / H0;
       }
     }
+    return NeighbourList::outgrown(displacement_since_build(x, dgamma), dgamma, reach_max_, skin_);
+  }
+  /// Largest displacement of any body, flowing or wall, since the last build, less the affine
+  /// shear field (dgamma y, 0) (dgamma = 0: the plain displacement); +infinity when the list was
+  /// not built for these bodies. In parallel; a max is exact, so the same for any thread count.
+  double displacement_since_build(const state_type& x, double dgamma = 0.0) {
+    const auto& rx = neighbours_.reference_x();
+    const auto& ry = neighbours_.reference_y();
+    if (rx.size() != static_cast<std::size_t>(n_ + wall_count())) return infinity;
     double d2 = parallel_max(n_, [&](std::int32_t i) {
       const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
       return dx * dx + dy * dy;
@@ -280,17 +286,14 @@ class ContactForceField {
       const double dx = c.x() - rx[n_ + w] - dgamma * ry[n_ + w], dy = c.y() - ry[n_ + w];
       d2 = std::max(d2, dx * dx + dy * dy);
     }
-    return NeighbourList::outgrown(std::sqrt(d2), dgamma, reach_max_, skin_);
+    return std::sqrt(d2);
   }
   void force_rebuild(const state_type& x) {
     body_positions(x);
-    if (threads_ == 1) {
-      neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_);
-      return;
-    }
     // The partner search in one chunk per thread (the same list for any thread count).
     neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_, threads_,
                       [&](int chunks, auto&& job) {
+                        if (chunks == 1) return job(0);
                         auto each = [&](int t) {
                           if (t < chunks) job(t);
                         };
@@ -308,13 +311,7 @@ class ContactForceField {
     visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
     for (std::int32_t i = 0; i < n_; ++i)
       visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-    if constexpr (has_walls) {
-      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
-        Pose p = wall_base_[w];  // wall_pose(x, w) without its sincos (the same values)
-        if (w >= n_bottom_) p.centre += Vec2{x[3 * n_], x[3 * n_ + 1]};
-        visit_poses_[n_ + w] = p;
-      }
-    }
+    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) visit_poses_[n_ + w] = wall_pose(x, w);
     for (NeighbourPair& pair : neighbours_.pairs()) {
       const std::int32_t i = pair.i, j = pair.j;
       const Pose& pose_i = visit_poses_[i];
@@ -411,20 +408,12 @@ class ContactForceField {
            bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_);
   }
 
-  /// Pose of wall body w (0.. bottom, then top) for a state x.
+  /// Pose of wall body w (0.. bottom, then top) for a state x: its stored pose (axis made once,
+  /// no trigonometry here), moved with the top wall.
   Pose wall_pose(const state_type& x, std::int32_t w) const {
-    if constexpr (has_walls) {
-      if (w < n_bottom_) {
-        const auto& p = boundary_.bottom[w];
-        return {Vec2{p.x, p.y}, p.theta};
-      }
-      const auto& p = boundary_.top[w - n_bottom_];
-      return {Vec2{x[3 * n_] + p.x, x[3 * n_ + 1] + p.y}, p.theta};
-    } else {
-      (void)x;
-      (void)w;
-      return {};
-    }
+    Pose p = wall_base_[w];
+    p.centre = wall_centre(x, w);
+    return p;
   }
   const wall_shape_type& wall_shape(std::int32_t w) const {
     if constexpr (has_walls) {
@@ -552,11 +541,7 @@ class ContactForceField {
     }
     if constexpr (has_walls) {
       if (!walls) return;
-      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
-        Pose p = wall_base_[w];
-        if (w >= n_bottom_) p.centre += Vec2{x[3 * n_], x[3 * n_ + 1]};
-        ranked_[n_ + w] = p;
-      }
+      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) ranked_[n_ + w] = wall_pose(x, w);
     }
   }
 

@@ -273,6 +273,14 @@ inline ContactGeometry contact(const Disc& di, const Pose& pose_i, const Spheroc
 }
 
 namespace detail {
+/// The segment problem of two spherocylinders (r = c_j - c_i).
+inline SegmentPair segment_pair(const Spherocylinder& si, const Pose& pose_i,
+                                const Spherocylinder& sj, const Pose& pose_j, const Vec2& r,
+                                WarmStart* warm) {
+  return segment_pair(r, pose_i.axis, 0.5 * si.segment_length(), pose_j.axis,
+                      0.5 * sj.segment_length(), warm);
+}
+
 /// Spherocylinder-spherocylinder contact from its segment problem sp (r = c_j - c_i).
 inline ContactGeometry finish_pair(const Spherocylinder& si, const Pose& pose_i,
                                    const Spherocylinder& sj, const Pose& pose_j, const Vec2& r,
@@ -293,8 +301,7 @@ inline ContactGeometry contact(const Spherocylinder& si, const Pose& pose_i,
                                const Spherocylinder& sj, const Pose& pose_j,
                                WarmStart* warm = nullptr) {
   const Vec2 r = pose_j.centre - pose_i.centre;
-  const detail::SegmentPair sp = detail::segment_pair(r, pose_i.axis, 0.5 * si.segment_length(),
-                                                      pose_j.axis, 0.5 * sj.segment_length(), warm);
+  const detail::SegmentPair sp = detail::segment_pair(si, pose_i, sj, pose_j, r, warm);
   return detail::finish_pair(si, pose_i, sj, pose_j, r, sp, warm);
 }
 
@@ -305,8 +312,7 @@ inline bool contact_if_overlapping(const Spherocylinder& si, const Pose& pose_i,
                                    const Spherocylinder& sj, const Pose& pose_j, WarmStart* warm,
                                    ContactGeometry& g) {
   const Vec2 r = pose_j.centre - pose_i.centre;
-  const detail::SegmentPair sp = detail::segment_pair(r, pose_i.axis, 0.5 * si.segment_length(),
-                                                      pose_j.axis, 0.5 * sj.segment_length(), warm);
+  const detail::SegmentPair sp = detail::segment_pair(si, pose_i, sj, pose_j, r, warm);
   if (sp.distance - si.cap_radius() - sj.cap_radius() >= 0.0) {
     if (warm) warm->store(sp.normal);
     return false;
