@@ -6,7 +6,9 @@
 // (x_j, y_j, theta_j) (amplitude 1e-3 of the smaller width, 64 steps: ~1e-4 per call, like a
 // dynamics step), so consecutive calls on a pair see slightly different configurations.
 //   cold: no warm start (a new pair every call, as after a neighbour-list rebuild);
-//   warm: each pair keeps its WarmStart from the previous sweep.
+//   warm: each pair keeps its WarmStart from the previous sweep;
+//   warm/batch_ISA: the warm ellipse-ellipse sweep through contact_batch, four pairs per SIMD
+//   call on the lanes of that instruction set (the same results, bit for bit).
 // As in a dynamics host, each step first builds one Pose per body (its constructor computes the
 // unit axis: one sincos per body and step, shared by all the pairs of that body) and then
 // evaluates the pairs with those poses; the warm-started runs pass a WarmStart per pair, and so
@@ -29,6 +31,7 @@
 #include <ctime>
 #include <random>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/geometry/ellipse_pair_batch.hpp>
 #include <string>
 #include <vector>
 
@@ -197,6 +200,45 @@ void bm_contact(benchmark::State& state, bool warm_started, std::uint64_t seed) 
   state.counters["vs_disc_disc"] = g_disc_disc_ns > 0.0 ? contact_ns / calls / g_disc_disc_ns : 0.0;
 }
 
+/// The warm-started ellipse-ellipse sweep through contact_batch (geometry/ellipse_pair_batch.hpp)
+/// on the lanes of instruction set `isa`: the same pool, drift and poses as bm_contact; the timed
+/// part is what a host does per step, building the pairs' jobs and the batch call (same results
+/// as the scalar calls, bit for bit: tests/ellipse_pair_batch_test.cpp).
+void bm_ellipse_batch(benchmark::State& state, detail::LaneIsa isa, std::uint64_t seed) {
+  const detail::LaneIsa saved = detail::ellipse_batch_isa();
+  if (detail::ellipse_batch_isa(isa) != isa) {
+    detail::ellipse_batch_isa(saved);
+    state.SkipWithError("instruction set not available on this CPU");
+    return;
+  }
+  const Pool<Ellipse, Ellipse> pool = make_pool<Ellipse, Ellipse>(seed);
+  std::vector<WarmStart> warm(kPoolSize);
+  std::vector<Pose> pi_now(kPoolSize), pj_now(kPoolSize);
+  std::vector<ContactJob<Ellipse, Ellipse>> jobs(kPoolSize);
+  std::vector<ContactGeometry> out(kPoolSize);
+  unsigned phase = 0;
+  update_poses(pool, phase++, pi_now, pj_now);
+  sweep(pool, pi_now, pj_now, warm.data());  // the first call of a pair is cold
+  double contact_ns = 0.0;
+  for (auto _ : state) {
+    update_poses(pool, phase++, pi_now, pj_now);
+    const auto t1 = Clock::now();
+    for (std::size_t p = 0; p < kPoolSize; ++p)
+      jobs[p] = {&pool.si[p], &pi_now[p], &pool.sj[p], pj_now[p], &warm[p]};
+    contact_batch(jobs, out.data());
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+    const auto t2 = Clock::now();
+    contact_ns += ns_between(t1, t2);
+    state.SetIterationTime(1e-9 * ns_between(t1, t2));
+  }
+  detail::ellipse_batch_isa(saved);
+  const double calls =
+      double(std::max<benchmark::IterationCount>(state.iterations(), 1)) * kPoolSize;
+  state.counters["per_pair_ns"] = contact_ns / calls;
+  state.counters["vs_disc_disc"] = g_disc_disc_ns > 0.0 ? contact_ns / calls / g_disc_disc_ns : 0.0;
+}
+
 template <class SI, class SJ>
 void register_pair(const char* name, std::uint64_t seed) {
   for (bool warm : {false, true}) {
@@ -225,6 +267,17 @@ int main(int argc, char** argv) {
   register_pair<Disc, Disc>("disc-disc", 1);
   register_pair<Disc, Ellipse>("disc-ellipse", 2);
   register_pair<Ellipse, Ellipse>("ellipse-ellipse", 3);
+  for (const auto& [isa, name] :
+       {std::pair{detail::LaneIsa::sse2, "sse2"}, std::pair{detail::LaneIsa::avx2, "avx2"},
+        std::pair{detail::LaneIsa::avx512, "avx512"}}) {
+    const std::string full = std::string("contact/ellipse-ellipse/warm/batch_") + name;
+    benchmark::RegisterBenchmark(full.c_str(),
+                                 [isa = isa](benchmark::State& s) { bm_ellipse_batch(s, isa, 3); })
+        ->UseManualTime()
+        ->ComputeStatistics("min", [](const std::vector<double>& v) {
+          return *std::min_element(v.begin(), v.end());
+        });
+  }
   register_pair<Disc, Spherocylinder>("disc-sc", 4);
   register_pair<Spherocylinder, Spherocylinder>("sc-sc", 5);
   register_pair<Ellipse, Spherocylinder>("ellipse-sc", 6);

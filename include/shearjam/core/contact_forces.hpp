@@ -39,6 +39,7 @@
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/geometry/ellipse_pair_batch.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
 #include <stdexcept>
 #include <thread>
@@ -158,6 +159,12 @@ class ContactForceField {
   /// Every pair is disc-disc: the pair loop evaluates the closed form inline.
   static constexpr bool disc_pairs =
       std::same_as<Shape, Disc> && std::same_as<wall_shape_type, Disc>;
+  /// Ellipse particles: a block's candidate pairs go through one contact_if_overlapping_batch
+  /// call (geometry/ellipse_pair_batch.hpp: SIMD lanes, the scalar call's results bit for bit)
+  /// and are then added in pair order, as the scalar loop adds them. Wall pairs join the batch
+  /// when the walls are ellipses too.
+  static constexpr bool batched_pairs = std::same_as<Shape, Ellipse>;
+  static constexpr bool batched_walls = batched_pairs && std::same_as<wall_shape_type, Ellipse>;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
   static constexpr std::size_t block_pairs = 256;
 
@@ -349,12 +356,12 @@ class ContactForceField {
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
     if (threads_ == 1) {
       load_poses(x, 0, n_, true);
-      pairs_in_blocks<false>(shapes, 0, blocks, 0);
+      pairs_in_blocks<false>(shapes, 0, blocks, 0, 0);
     } else {
       auto load = [&](int t) { load_poses(x, range_begin(n_, t), range_begin(n_, t + 1), t == 0); };
       pool().run(load);
       auto pairs = [&](int t) {
-        pairs_in_blocks<true>(shapes, chunk_block_[t], chunk_block_[t + 1], defer_begin_[t]);
+        pairs_in_blocks<true>(shapes, chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
       pool().run(pairs);
       apply_deferred();
@@ -405,7 +412,8 @@ class ContactForceField {
            bytes(body_y_) + bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) +
            bytes(ranked_) + bytes(rfx_) + bytes(rfy_) + bytes(rtorque_) + bytes(rcount_) +
            bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) +
-           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_);
+           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) +
+           batch_scratch_.size() * BatchScratch::bytes();
   }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x: its stored pose (axis made once,
@@ -490,6 +498,7 @@ class ContactForceField {
     if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
+    if constexpr (batched_pairs) batch_scratch_.resize(static_cast<std::size_t>(threads_));
     const auto& order = neighbours_.order();
     for (std::int32_t a = 0; a < n_; ++a) radius_ranked_[a] = radius_[order.empty() ? a : order[a]];
     for (std::int32_t w = n_; w < n_ + n_bottom_ + n_top_; ++w) radius_ranked_[w] = radius_[w];
@@ -545,80 +554,192 @@ class ContactForceField {
     }
   }
 
-  /// The pair loop over blocks [k0, k1). Deferring: contributions flagged in defer_mask_ go to
-  /// defer_buffer_ from index d, in pair order.
+  /// What the pair loop knows of pair p once its bounding circles overlap.
+  struct PairStart {
+    PairSlot slot;
+    std::uint8_t mask;
+    Deferred* out;  // its deferred slot (Deferring and an earlier chunk adds to a body), or null
+    double shift;   // the image of b nearest to a is b shifted by -shift in x
+    double dx, dy, d2;
+  };
+  /// Pair p's slot, deferred slot (index d, then d + 1, zeroed) and offset; false when its
+  /// bounding circles are apart.
+  template <bool Deferring>
+  [[gnu::always_inline]] bool pair_in_reach(std::size_t p, std::int32_t& d, PairStart& c) {
+    const Pose* poses = ranked_.data();
+    const double* radius = radius_ranked_.data();
+    c.slot = neighbours_.slots()[p];
+    const Pose& pose_a = poses[c.slot.a];
+    const Pose& image_b = poses[c.slot.b];
+    const double L = boundary_.length();
+    c.shift = neighbours_.shifts_cached()
+                  ? c.slot.shift
+                  : L * nearest_integer((image_b.centre.x() - pose_a.centre.x()) / L);
+    c.dx = (image_b.centre.x() - c.shift) - pose_a.centre.x();
+    c.dy = image_b.centre.y() - pose_a.centre.y();
+    const double reach = radius[c.slot.a] + radius[c.slot.b];
+    c.mask = Deferring ? defer_mask_[p] : 0;
+    c.out = (Deferring && c.mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
+    if (Deferring && c.out) *c.out = Deferred{};
+    c.d2 = c.dx * c.dx + c.dy * c.dy;
+    return c.d2 < reach * reach;
+  }
+
+  /// The image of body b nearest to a, built in registers (no partial store).
+  [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
+    const Pose& image_b = ranked_[c.slot.b];
+    Pose pose_b;
+    pose_b.centre = Vec2{image_b.centre.x() - c.shift, image_b.centre.y()};
+    pose_b.theta = image_b.theta;
+    pose_b.axis = image_b.axis;
+    return pose_b;
+  }
+
+  /// True when the separation certificate proves pair p apart along its last normal (exact;
+  /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver.
+  [[gnu::always_inline]] bool certified_apart(const std::vector<Shape>& shapes,
+                                              const NeighbourPair& pair, const PairStart& c,
+                                              const Pose& pose_b) const {
+    if constexpr (separation::worthwhile<Shape, Shape> ||
+                  separation::worthwhile<Shape, wall_shape_type>) {
+      const Pose& pose_a = ranked_[c.slot.a];
+      return c.slot.b >= n_
+                 ? separation::certified_apart(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_],
+                                               pose_b, pair.warm)
+                 : separation::certified_apart(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
+                                               pair.warm);
+    } else {
+      return false;
+    }
+  }
+
+  /// Force and torques of an overlapping pair from its geometry, added as add_contact does.
+  [[gnu::always_inline]] void add_geometry(BlockStats& s, const PairStart& c, const Vec2& centre_b,
+                                           const ContactGeometry& g) {
+    const double delta = -g.signed_distance;
+    const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
+    double ta = 0.0, tb = 0.0;
+    if constexpr (contact_torques) {
+      ta = cross(g.contact_point - ranked_[c.slot.a].centre, f);
+      tb = cross(g.contact_point - centre_b, f);
+    }
+    add_contact(s, c.slot, c.mask, c.out, delta, f, ta, tb);
+  }
+
+  /// The pair loop over blocks [k0, k1) on thread t. Deferring: contributions flagged in
+  /// defer_mask_ go to defer_buffer_ from index d, in pair order.
   template <bool Deferring>
   void pairs_in_blocks(const std::vector<Shape>& shapes, std::int32_t k0, std::int32_t k1,
-                       std::int32_t d) {
+                       std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
-    const PairSlot* slots = neighbours_.slots().data();
     const std::size_t P = pairs.size();
-    const bool cached = neighbours_.shifts_cached();
-    const double L = boundary_.length();
-    const Pose* poses = ranked_.data();
     const double* radius = radius_ranked_.data();
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
-      const std::size_t p1 = std::min(P, static_cast<std::size_t>(k + 1) * block_pairs);
-      for (std::size_t p = static_cast<std::size_t>(k) * block_pairs; p < p1; ++p) {
-        const PairSlot slot = slots[p];
-        const Pose& pose_a = poses[slot.a];
-        const Pose& image_b = poses[slot.b];
-        const double shift =
-            cached ? slot.shift : L * nearest_integer((image_b.centre.x() - pose_a.centre.x()) / L);
-        const double dx = (image_b.centre.x() - shift) - pose_a.centre.x();
-        const double dy = image_b.centre.y() - pose_a.centre.y();
-        const double reach = radius[slot.a] + radius[slot.b];
-        const std::uint8_t mask = Deferring ? defer_mask_[p] : 0;
-        Deferred* out =
-            (Deferring && mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
-        if (Deferring && out) *out = Deferred{};
-        const double d2 = dx * dx + dy * dy;
-        if (d2 >= reach * reach) continue;  // bounding circles apart
+      const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
+      const std::size_t p1 = std::min(P, p0 + block_pairs);
+      if constexpr (batched_pairs) {
+        batched_block<Deferring>(shapes, p0, p1, d, batch_scratch_[static_cast<std::size_t>(t)], s);
+        block_stats_[static_cast<std::size_t>(k)] = s;
+        continue;
+      }
+      for (std::size_t p = p0; p < p1; ++p) {
+        PairStart c;
+        if (!pair_in_reach<Deferring>(p, d, c)) continue;  // bounding circles apart
         if constexpr (disc_pairs) {
           // Discs (geometry/disc_disc.hpp, the same operations): s = |r| - r_a - r_b with the
           // ranked radii, n = r / |r|. No shape, pair record or warm start is touched (a disc's
           // warm start is read only for concentric discs, which take the general path below).
-          const double dist = std::sqrt(d2);
+          const double dist = std::sqrt(c.d2);
           if (dist > 0.0) {
-            const double delta = -((dist - radius[slot.a]) - radius[slot.b]);
-            const Vec2 f = law_.force(delta) * Vec2{dx / dist, dy / dist};  // force on j
-            add_contact(s, slot, mask, out, delta, f, 0.0, 0.0);
+            const double delta = -((dist - radius[c.slot.a]) - radius[c.slot.b]);
+            const Vec2 f = law_.force(delta) * Vec2{c.dx / dist, c.dy / dist};  // force on j
+            add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
             continue;
           }
         }
-        Pose pose_b;  // the image of b nearest to a, built in registers (no partial store)
-        pose_b.centre = Vec2{image_b.centre.x() - shift, image_b.centre.y()};
-        pose_b.theta = image_b.theta;
-        pose_b.axis = image_b.axis;
+        const Pose pose_b = image_pose(c);
         NeighbourPair& pair = pairs[p];
-        const bool wall = slot.b >= n_;
-        // Pairs that need the common-normal solver: first try to prove them apart along the
-        // last normal (exact; geometry/separation_certificate.hpp).
-        if constexpr (separation::worthwhile<Shape, Shape> ||
-                      separation::worthwhile<Shape, wall_shape_type>) {
-          if (wall ? separation::certified_apart(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_],
-                                                 pose_b, pair.warm)
-                   : separation::certified_apart(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
-                                                 pair.warm))
-            continue;
-        }
+        if (certified_apart(shapes, pair, c, pose_b)) continue;
+        const Pose& pose_a = ranked_[c.slot.a];
         ContactGeometry g;
-        if (!(wall ? contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[slot.b - n_],
-                                            pose_b, &pair.warm, g)
-                   : contact_if_overlapping(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
-                                            &pair.warm, g)))
+        if (!(c.slot.b >= n_
+                  ? contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_],
+                                           pose_b, &pair.warm, g)
+                  : contact_if_overlapping(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
+                                           &pair.warm, g)))
           continue;
-        const double delta = -g.signed_distance;
-        const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
-        double ta = 0.0, tb = 0.0;
-        if constexpr (contact_torques) {
-          ta = cross(g.contact_point - pose_a.centre, f);
-          tb = cross(g.contact_point - pose_b.centre, f);
-        }
-        add_contact(s, slot, mask, out, delta, f, ta, tb);
+        add_geometry(s, c, pose_b.centre, g);
       }
       block_stats_[static_cast<std::size_t>(k)] = s;
+    }
+  }
+
+  /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
+  /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
+  /// another shape) by the scalar call, then every overlapping candidate added in pair order.
+  struct BatchScratch {
+    struct Candidate {
+      PairStart start;
+      Vec2 centre_b;
+      std::int32_t result;  // >= 0: its batch job; < 0: -1 - its scalar result
+    };
+    std::vector<Candidate> candidates;
+    std::vector<ContactJob<Ellipse, Ellipse>> jobs;
+    std::vector<ContactGeometry> geometry, scalar_geometry;
+    std::unique_ptr<bool[]> overlapping, scalar_overlapping;
+    BatchScratch()
+        : candidates(block_pairs),
+          jobs(block_pairs),
+          geometry(block_pairs),
+          scalar_geometry(block_pairs),
+          overlapping(new bool[block_pairs]),
+          scalar_overlapping(new bool[block_pairs]) {}
+    BatchScratch(const BatchScratch&) : BatchScratch() {}
+    BatchScratch& operator=(const BatchScratch&) { return *this; }
+    static constexpr std::size_t bytes() {
+      return block_pairs * (sizeof(Candidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
+                            2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
+    }
+  };
+  template <bool Deferring>
+  void batched_block(const std::vector<Shape>& shapes, std::size_t p0, std::size_t p1,
+                     std::int32_t& d, BatchScratch& b, BlockStats& s) {
+    auto& pairs = neighbours_.pairs();
+    std::size_t nc = 0, nj = 0, ns = 0;
+    for (std::size_t p = p0; p < p1; ++p) {
+      PairStart c;
+      if (!pair_in_reach<Deferring>(p, d, c)) continue;
+      const Pose pose_b = image_pose(c);
+      NeighbourPair& pair = pairs[p];
+      if (certified_apart(shapes, pair, c, pose_b)) continue;
+      const Pose& pose_a = ranked_[c.slot.a];
+      auto& cand = b.candidates[nc++];
+      cand.start = c;
+      cand.centre_b = pose_b.centre;
+      if (c.slot.b < n_) {
+        b.jobs[nj] = {&shapes[pair.i], &pose_a, &shapes[pair.j], pose_b, &pair.warm};
+        cand.result = static_cast<std::int32_t>(nj++);
+      } else if constexpr (batched_walls) {
+        b.jobs[nj] = {&shapes[pair.i], &pose_a, &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
+        cand.result = static_cast<std::int32_t>(nj++);
+      } else {
+        b.scalar_overlapping[ns] =
+            contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_], pose_b,
+                                   &pair.warm, b.scalar_geometry[ns]);
+        cand.result = -1 - static_cast<std::int32_t>(ns++);
+      }
+    }
+    contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
+                                 b.overlapping.get());
+    for (std::size_t q = 0; q < nc; ++q) {
+      const auto& cand = b.candidates[q];
+      const std::size_t r =
+          static_cast<std::size_t>(cand.result >= 0 ? cand.result : -1 - cand.result);
+      const bool overlapping = cand.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
+      if (!overlapping) continue;
+      add_geometry(s, cand.start, cand.centre_b,
+                   cand.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
     }
   }
 
@@ -710,6 +831,7 @@ class ContactForceField {
   std::vector<std::int32_t> chunk_block_, defer_begin_, first_chunk_, defer_pairs_;
   std::vector<std::uint8_t> defer_mask_;
   std::vector<Deferred> defer_buffer_;
+  std::vector<BatchScratch> batch_scratch_;  // per thread (ellipse particles only)
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
   long prepared_generation_ = -1;
   PoolHolder pool_;

@@ -1,0 +1,204 @@
+// The ellipse-ellipse one-evaluation warm path (CommonNormal<EllipseModel, EllipseModel>::try_warm,
+// accept, polish, certified, then finish) on lanes::W pairs at once, in SIMD lanes.
+//
+// Included once per instruction set by geometry/ellipse_pair_batch.hpp: for the baseline (each
+// 4-lane operation becomes two SSE2 operations), and under `#pragma GCC target("avx2")` (4 lanes,
+// one AVX operation) and `("avx512f")` (8 lanes, one AVX-512 operation). Every lane performs the
+// scalar code's IEEE operations in the scalar code's order: the project builds with
+// -ffp-contract=off, so no multiply and add is fused into an FMA (avx512f makes FMA available),
+// and sqrt and division are correctly rounded on every set; so an accepted lane's results are the
+// scalar call's to the last bit. The scalar code's early exits become a lane mask `ok`: a lane
+// that fails any of them (no or unnormalised warm start, f not concave, a step the a-posteriori
+// bound does not prove, an uncertified optimum, a non-finite result) is left untouched and marked
+// in left[], and the caller makes the scalar call for it, which then takes the same branches as it
+// would have without the batch.
+//
+// The including file provides namespace lanes (W: lanes per group, V: W doubles, M: their lane
+// mask, none(M), sqrt_into(x, out)) for its instruction set. |x|, std::min and std::max are
+// written out as macros, not functions: with the baseline instruction set a function returning V
+// draws GCC's -Wpsabi note (a 32-byte vector return), though none is ever called out of line.
+#define SHEARJAM_LANES_ABS(x) ((V)((M)(x)&0x7fffffffffffffffL))
+#define SHEARJAM_LANES_MIN(a, b) ((b) < (a) ? (b) : (a))  // std::min(a, b)
+#define SHEARJAM_LANES_MAX(a, b) ((a) < (b) ? (b) : (a))  // std::max(a, b)
+
+/// One group of lanes::W pairs: left[k] = 1 for the lanes the caller must evaluate with the
+/// scalar call, 0 for those whose results are written here. Full: every field of
+/// ContactGeometry (as contact()); otherwise signed_distance, normal and contact_point of an
+/// overlapping lane and *overlapping (as contact_if_overlapping, which fills the rest too).
+template <bool Full, class Job>
+[[gnu::always_inline]] inline void ellipse_pair_group(const Job* jobs, ContactGeometry* out,
+                                                      bool* overlapping, unsigned char* left) {
+  using lanes::M;
+  using lanes::V;
+  constexpr int W = lanes::W;
+  // ---- gather (EllipseModel's constructor: A = 0.25 a a, ha = 0.5 a; r = c_j - c_i)
+  V len_i, wid_i, len_j, wid_j, cix, ciy, eix, eiy, cjx, cjy, ejx, ejy, nx, ny;
+  M valid;
+  for (int k = 0; k < W; ++k) {
+    const Job& q = jobs[k];
+    len_i[k] = q.si->a;
+    wid_i[k] = q.si->b;
+    len_j[k] = q.sj->a;
+    wid_j[k] = q.sj->b;
+    cix[k] = q.pose_i->centre.x();
+    ciy[k] = q.pose_i->centre.y();
+    eix[k] = q.pose_i->axis.x();
+    eiy[k] = q.pose_i->axis.y();
+    cjx[k] = q.pose_j.centre.x();
+    cjy[k] = q.pose_j.centre.y();
+    ejx[k] = q.pose_j.axis.x();
+    ejy[k] = q.pose_j.axis.y();
+    nx[k] = q.warm->nx;
+    ny[k] = q.warm->ny;
+    valid[k] = q.warm->valid ? -1 : 0;
+  }
+  const V Ai = 0.25 * len_i * len_i, Bi = 0.25 * wid_i * wid_i, hai = 0.5 * len_i,
+          hbi = 0.5 * wid_i;
+  const V Aj = 0.25 * len_j * len_j, Bj = 0.25 * wid_j * wid_j, haj = 0.5 * len_j,
+          hbj = 0.5 * wid_j;
+  const V rx = cjx - cix, ry = cjy - ciy;
+
+  // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
+  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15);
+
+  // ---- eval at n: EllipseModel::eval for both bodies, then f and its derivatives
+  struct Support {
+    V h, h1, h2, h3, inv, c, s, k;
+  };
+  auto support = [&](const V& A, const V& B, const V& ex, const V& ey) {
+    Support v;
+    v.c = nx * ex + ny * ey;  // n.e
+    v.s = ex * ny - ey * nx;  // e x n
+    v.k = B - A;
+    const V kcs = v.k * v.c * v.s, k2 = v.k * (v.c * v.c - v.s * v.s);
+    const V g = A * v.c * v.c + B * v.s * v.s;
+    lanes::sqrt_into(g, v.h);
+    const V ig = 1.0 / g;
+    v.inv = v.h * ig;
+    v.h1 = kcs * v.inv;
+    v.h2 = (k2 - kcs * kcs * ig) * v.inv;
+    v.h3 = -v.h1 * (4.0 + 3.0 * (v.h2 * v.inv));
+    return v;
+  };
+  Support si = support(Ai, Bi, eix, eiy), sj = support(Aj, Bj, ejx, ejy);
+  const V ndr = nx * rx + ny * ry, pdr = (-ny) * rx + nx * ry;  // n.r, perp(n).r
+  V f = ndr - si.h - sj.h;
+  const V f1 = pdr - si.h1 - sj.h1;
+  const V f2 = -ndr - si.h2 - sj.h2;
+  const V f3 = -pdr - si.h3 - sj.h3;
+  ok &= f2 < 0.0;
+
+  // ---- the step: series reversion of the quadratic model from Newton's u
+  const V q = 1.0 / f2, u = -f1 * q, cu = 0.5 * f3 * q * u;
+  const V d = u * (1.0 - cu * (1.0 - 2.0 * cu));
+
+  // ---- accept (CommonNormal::accept with EllipseModel::bound4); rotate_by's Taylor branch
+  // needs |d| < 1e-2, so a step of exactly 1e-2 goes to the scalar call as well
+  constexpr double tol_angle = 1e-11, tol_s = 1e-13, tol_point = 1e-10, max_d = 1e-2;
+  const V D = SHEARJAM_LANES_ABS(d), T = 2.0 * (D + tol_angle);
+  ok &= D < max_d;
+  struct Bound {
+    V d4, rho;
+    M finite;
+  };
+  auto bound4 = [&](const Support& v, const V& A, const V& B) {
+    const V akT = SHEARJAM_LANES_ABS(v.k) * T;
+    const V g1 = SHEARJAM_LANES_ABS(2.0 * (v.k * v.c * v.s)),
+            g2 = SHEARJAM_LANES_ABS(2.0 * (v.k * (v.c * v.c - v.s * v.s)));
+    const V eps = (g1 + akT) * T * (v.inv * v.inv);
+    const V G1 = g1 + 2.0 * akT, G2 = g2 + 4.0 * akT, G1s = G1 * G1;
+    const V I = v.inv * (1.0 + eps), I2 = I * I;
+    const V d4 =
+        I *
+        (2.0 * G2 + I2 * (0.75 * (G2 * G2) + G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
+    return Bound{d4, A * B * (I * I2), eps <= 0.5};  // eps > 1/2: no bound, the scalar rejects
+  };
+  const Bound bd_i = bound4(si, Ai, Bi), bd_j = bound4(sj, Aj, Bj);
+  ok &= bd_i.finite & bd_j.finite;
+  const V M4 = SHEARJAM_LANES_ABS(ndr) + T * SHEARJAM_LANES_ABS(pdr) + bd_i.d4 + bd_j.d4;
+  const V a3T = SHEARJAM_LANES_ABS(f3) * T, M4T = 0.5 * M4 * T * T;
+  const V m = -(f2 + a3T + M4T);
+  const V D3 = D * D * D * (1.0 / 6.0);
+  const V P = SHEARJAM_LANES_ABS(f1 + f2 * d + 0.5 * f3 * d * d) + M4 * D3;
+  ok &= (m > 0.0) & (P <= tol_angle * m);
+  const V wi = 2.0 * SHEARJAM_LANES_MIN(hai, hbi), wj = 2.0 * SHEARJAM_LANES_MIN(haj, hbj);
+  const V w = SHEARJAM_LANES_MIN(wi, wj);
+  const V M2 = -f2 + a3T + M4T;
+  const V e_f = 0.25 * M4 * D3 * D + 0.5 * M2 * tol_angle * tol_angle;
+  const V e_h = SHEARJAM_LANES_MAX(bd_i.d4, bd_j.d4) * D3 * (1.0 + 0.25 * D);
+  ok &= (e_f <= tol_s * w) &
+        (SHEARJAM_LANES_MAX(bd_i.rho, bd_j.rho) * P <= (tol_point * w - e_h) * m);
+  if (lanes::none(ok)) {
+    for (int k = 0; k < W; ++k) left[k] = 1;
+    return;
+  }
+
+  // ---- polish: rotate n by d (Taylor) and move h, h' by the third-order Taylor series of h
+  const V dd2 = 0.5 * d * d, dd3 = dd2 * d * (1.0 / 3.0);
+  {
+    const V t2 = d * d, t4 = t2 * t2;
+    const V s = d * ((1.0 - t2 * (1.0 / 6.0)) + t4 * (1.0 / 120.0));
+    const V c = (1.0 - 0.5 * t2) + t4 * ((1.0 / 24.0) - t2 * (1.0 / 720.0));
+    const V mx = c * nx - s * ny, my = s * nx + c * ny;
+    nx = mx;
+    ny = my;
+  }
+  for (Support* v : {&si, &sj}) {
+    v->h = v->h + (v->h1 * d + v->h2 * dd2 + v->h3 * dd3);
+    v->h1 = v->h1 + (v->h2 * d + v->h3 * dd2);
+  }
+  f = f + (f1 * d + f2 * dd2 + f3 * dd3);
+
+  // ---- certified: (f_err - f) den_i den_j <= (num_i den_j + num_j den_i)(1 - 1e-9)
+  {
+    const V di = SHEARJAM_LANES_MAX(hai, hbi), dj = SHEARJAM_LANES_MAX(haj, hbj);
+    ok &= (e_f - f) * (di * dj) <=
+          (SHEARJAM_LANES_MIN(Ai, Bi) * dj + SHEARJAM_LANES_MIN(Aj, Bj) * di) * (1.0 - 1e-9);
+  }
+
+  // ---- finish: the surface points h n + h' perp(n), their midpoint, the radii A B / h^3
+  const V pix = (cix + si.h * nx) + si.h1 * (-ny), piy = (ciy + si.h * ny) + si.h1 * nx;
+  const V pjx = (cjx - sj.h * nx) - sj.h1 * (-ny), pjy = (cjy - sj.h * ny) - sj.h1 * nx;
+  const V cpx = 0.5 * (pix + pjx), cpy = 0.5 * (piy + pjy);
+  ok &= ((f - f) == 0.0) & ((cpx - cpx) == 0.0) & ((cpy - cpy) == 0.0);  // finite
+  V rad_i{}, rad_j{};
+  if constexpr (Full) {
+    rad_i = Ai * Bi / (si.h * si.h * si.h);
+    rad_j = Aj * Bj / (sj.h * sj.h * sj.h);
+  }
+  for (int k = 0; k < W; ++k) {
+    left[k] = !ok[k];
+    if (!ok[k]) continue;
+    WarmStart& warm = *jobs[k].warm;
+    warm.nx = nx[k];  // WarmStart::store(g.normal)
+    warm.ny = ny[k];
+    warm.valid = true;
+    ContactGeometry& g = out[k];
+    if constexpr (!Full) {
+      overlapping[k] = f[k] < 0.0;
+      if (!(f[k] < 0.0)) continue;
+    }
+    g.signed_distance = f[k];
+    g.normal = Vec2{nx[k], ny[k]};
+    g.contact_point = Vec2{cpx[k], cpy[k]};
+    if constexpr (Full) {
+      g.point_i = Vec2{pix[k], piy[k]};
+      g.point_j = Vec2{pjx[k], pjy[k]};
+      g.radius_i = rad_i[k];
+      g.radius_j = rad_j[k];
+    }
+  }
+}
+
+/// The first count - count % W jobs, group by group: left[p] = 1 for each job p left to the
+/// scalar call. Out of line, compiled for the instruction set of the including region.
+template <bool Full, class Job>
+[[gnu::noinline]] void ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeometry* out,
+                                           bool* overlapping, unsigned char* left) {
+  for (std::size_t p = 0; p + lanes::W <= count; p += lanes::W)
+    ellipse_pair_group<Full>(jobs + p, out + p, overlapping ? overlapping + p : nullptr, left + p);
+}
+
+#undef SHEARJAM_LANES_ABS
+#undef SHEARJAM_LANES_MIN
+#undef SHEARJAM_LANES_MAX

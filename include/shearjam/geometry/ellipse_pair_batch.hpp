@@ -1,0 +1,283 @@
+// Ellipse-ellipse contacts of many pairs at once: the warm-started one-evaluation path
+// (common_normal.hpp, CommonNormal::try_warm) of several pairs in SIMD lanes, the scalar call for
+// every pair the lanes do not settle. The results are those of contact() (contact_batch) or
+// contact_if_overlapping() (contact_if_overlapping_batch) for each pair, to the last bit, on
+// every instruction set: the lanes repeat the scalar operations in the scalar order
+// (detail/ellipse_pair_lanes.ipp), and a lane that would leave the fast path (no warm start, a
+// step the a-posteriori bound does not prove, an uncertified optimum, ...) is given to the scalar
+// call untouched. Which instruction set runs is chosen once at run time, the best the CPU has:
+// AVX-512F (8 pairs per group), AVX2 (4 pairs), else the x86-64 baseline SSE2 (4 pairs, each
+// operation in two halves); other compilers or CPUs get the scalar loop. The lanes are compiled
+// once per instruction set from one source (the .ipp included under `#pragma GCC target`), so
+// the build needs no -march flag and runs on any x86-64. detail::ellipse_batch_isa() reads and
+// sets the choice (the tests run every one the CPU has).
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <policies/shape/ellipse.hpp>
+#include <shearjam/geometry/common_normal.hpp>
+#include <shearjam/geometry/contact_geometry.hpp>
+#include <shearjam/geometry/ellipse_pairs.hpp>
+#include <span>
+
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+#include <immintrin.h>
+#define SHEARJAM_ELLIPSE_LANES 1
+#if !defined(__clang__)
+#define SHEARJAM_ELLIPSE_LANES_TARGETS 1  // copies of the lanes under #pragma GCC target
+#endif
+#endif
+
+namespace shearjam {
+
+/// One pair of a batch: body i (its pose by reference, as a host keeps one per body) and the
+/// image of body j (by value: a host shifts it across the periodic boundary), with the pair's
+/// warm start, read and written as by contact().
+template <class SI, class SJ>
+struct ContactJob {
+  const SI* si;
+  const Pose* pose_i;
+  const SJ* sj;
+  Pose pose_j;
+  WarmStart* warm;
+};
+
+namespace detail {
+
+enum class LaneIsa : int { scalar = 0, sse2 = 1, avx2 = 2, avx512 = 3 };
+
+/// The instruction set of the lanes: the best the CPU runs at the first call; tests may set a
+/// lower one (a higher one than the CPU has is refused: the setter returns the one in force).
+inline LaneIsa& lane_isa_slot() {
+  static LaneIsa isa = [] {
+#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+    if (__builtin_cpu_supports("avx512f")) return LaneIsa::avx512;
+    if (__builtin_cpu_supports("avx2")) return LaneIsa::avx2;
+#endif
+#if defined(SHEARJAM_ELLIPSE_LANES)
+    return LaneIsa::sse2;
+#else
+    return LaneIsa::scalar;
+#endif
+  }();
+  return isa;
+}
+inline LaneIsa best_lane_isa() {
+  static const LaneIsa best = lane_isa_slot();
+  return best;
+}
+inline LaneIsa ellipse_batch_isa() { return lane_isa_slot(); }
+inline LaneIsa ellipse_batch_isa(LaneIsa want) {
+  const LaneIsa best = best_lane_isa();
+  lane_isa_slot() = static_cast<int>(want) <= static_cast<int>(best) ? want : best;
+  return lane_isa_slot();
+}
+
+#if defined(SHEARJAM_ELLIPSE_LANES)
+#define SHEARJAM_LANES_WIDTH 4
+namespace lanes_sse2 {
+namespace lanes {
+constexpr int W = SHEARJAM_LANES_WIDTH;
+typedef double V __attribute__((vector_size(8 * W)));
+typedef long M __attribute__((vector_size(8 * W)));
+typedef double V2 __attribute__((vector_size(16)));
+[[gnu::always_inline]] inline bool none(const M& m) {
+  long any = 0;
+  for (int k = 0; k < W; ++k) any |= m[k];
+  return any == 0;
+}
+[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
+  for (int k = 0; k < W; k += 2) {
+    const V2 r = _mm_sqrt_pd(V2{x[k], x[k + 1]});
+    out[k] = r[0];
+    out[k + 1] = r[1];
+  }
+}
+}  // namespace lanes
+#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
+}  // namespace lanes_sse2
+#undef SHEARJAM_LANES_WIDTH
+#endif
+
+#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+#pragma GCC push_options
+#pragma GCC target("avx2")
+#define SHEARJAM_LANES_WIDTH 4
+namespace lanes_avx2 {
+namespace lanes {
+constexpr int W = SHEARJAM_LANES_WIDTH;
+typedef double V __attribute__((vector_size(8 * W)));
+typedef long M __attribute__((vector_size(8 * W)));
+typedef double V4 __attribute__((vector_size(32)));
+[[gnu::always_inline]] inline bool none(const M& m) {
+  long any = 0;
+  for (int k = 0; k < W; ++k) any |= m[k];
+  return any == 0;
+}
+[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
+  for (int k = 0; k < W; k += 4) {
+    const V4 r = _mm256_sqrt_pd(V4{x[k], x[k + 1], x[k + 2], x[k + 3]});
+    for (int l = 0; l < 4; ++l) out[k + l] = r[l];
+  }
+}
+}  // namespace lanes
+#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
+}  // namespace lanes_avx2
+#undef SHEARJAM_LANES_WIDTH
+#pragma GCC pop_options
+#endif
+
+#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+#define SHEARJAM_LANES_WIDTH 8
+namespace lanes_avx512 {
+namespace lanes {
+constexpr int W = SHEARJAM_LANES_WIDTH;
+typedef double V __attribute__((vector_size(8 * W)));
+typedef long M __attribute__((vector_size(8 * W)));
+[[gnu::always_inline]] inline bool none(const M& m) {
+  long any = 0;
+  for (int k = 0; k < W; ++k) any |= m[k];
+  return any == 0;
+}
+// (the masked form: the plain one starts from _mm512_undefined_pd, which GCC 12 flags as
+// maybe uninitialised)
+[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
+  out = _mm512_mask_sqrt_pd(x, static_cast<__mmask8>(0xFF), x);
+}
+}  // namespace lanes
+#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
+}  // namespace lanes_avx512
+#undef SHEARJAM_LANES_WIDTH
+#pragma GCC pop_options
+#endif
+
+/// Pairs per group of the selected instruction set's lanes (1: no lanes).
+inline std::size_t lane_width() {
+  switch (ellipse_batch_isa()) {
+#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+    case LaneIsa::avx2:
+      return lanes_avx2::lanes::W;
+    case LaneIsa::avx512:
+      return lanes_avx512::lanes::W;
+#endif
+#if defined(SHEARJAM_ELLIPSE_LANES)
+    case LaneIsa::sse2:
+      return lanes_sse2::lanes::W;
+#endif
+    default:
+      return 1;
+  }
+}
+
+/// The whole groups of the selected instruction set's lanes among jobs[0, count): returns how many
+/// jobs it covered (count rounded down to its width), left[p] = 1 for those left to the scalar
+/// call.
+template <bool Full, class Job>
+std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeometry* out,
+                                bool* overlapping, unsigned char* left) {
+  switch (ellipse_batch_isa()) {
+#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+    case LaneIsa::avx2: {
+      constexpr std::size_t W = lanes_avx2::lanes::W;
+      lanes_avx2::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      return count - count % W;
+    }
+    case LaneIsa::avx512: {
+      constexpr std::size_t W = lanes_avx512::lanes::W;
+      lanes_avx512::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      return count - count % W;
+    }
+#endif
+#if defined(SHEARJAM_ELLIPSE_LANES)
+    case LaneIsa::sse2: {
+      constexpr std::size_t W = lanes_sse2::lanes::W;
+      lanes_sse2::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      return count - count % W;
+    }
+#endif
+    default:
+      return 0;
+  }
+}
+
+/// The batch: whole groups through the lanes, the last (partial) group padded with copies of its
+/// last pair that write to scratch, then the scalar call for every pair left over.
+template <bool Full>
+void ellipse_pair_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs, ContactGeometry* out,
+                        bool* overlapping) {
+  using Job = ContactJob<Ellipse, Ellipse>;
+  constexpr std::size_t chunk = 256, max_width = 16;
+  unsigned char left[chunk];
+  const std::size_t n = jobs.size();
+  auto scalar = [&](std::size_t p) {
+    const Job& q = jobs[p];
+    if constexpr (Full) {
+      out[p] = contact(*q.si, *q.pose_i, *q.sj, q.pose_j, q.warm);
+    } else {
+      overlapping[p] = contact_if_overlapping(*q.si, *q.pose_i, *q.sj, q.pose_j, q.warm, out[p]);
+    }
+  };
+  std::size_t p0 = 0;
+  while (p0 < n) {
+    const std::size_t m = std::min(chunk, n - p0);
+    const std::size_t done = ellipse_pair_groups<Full>(
+        jobs.data() + p0, m, out + p0, overlapping ? overlapping + p0 : nullptr, left);
+    for (std::size_t k = 0; k < done; ++k)
+      if (left[k]) scalar(p0 + k);
+    if (done == m) {  // always for a whole chunk (a multiple of every width)
+      p0 += m;
+      continue;
+    }
+    // the tail: pad to a whole group with copies of the last pair writing to scratch
+    const std::size_t tail = m - done, width = lane_width();
+    const std::size_t lanes = std::min(max_width, (tail + width - 1) / width * width);
+    Job pad[max_width];
+    WarmStart warm[max_width];
+    ContactGeometry g[max_width];
+    bool flag[max_width] = {};
+    for (std::size_t k = 0; k < lanes; ++k) {
+      pad[k] = jobs[p0 + done + std::min(k, tail - 1)];
+      warm[k] = *pad[k].warm;
+      pad[k].warm = &warm[k];
+    }
+    const std::size_t padded = ellipse_pair_groups<Full>(pad, lanes, g, flag, left);
+    for (std::size_t k = 0; k < tail; ++k) {
+      const std::size_t p = p0 + done + k;
+      if (k >= padded || left[k]) {
+        scalar(p);
+        continue;
+      }
+      *jobs[p].warm = warm[k];
+      if constexpr (Full) {
+        out[p] = g[k];
+      } else {
+        overlapping[p] = flag[k];
+        if (flag[k]) out[p] = g[k];
+      }
+    }
+    p0 += m;
+  }
+}
+
+}  // namespace detail
+
+/// contact() of every job, out[k] for jobs[k]; the warm starts are read and written as by
+/// contact(). Throws ContactGeometryError as contact() does.
+inline void contact_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs,
+                          ContactGeometry* out) {
+  detail::ellipse_pair_batch<true>(jobs, out, nullptr);
+}
+
+/// contact_if_overlapping() of every job: overlapping[k] its result; where it is true, out[k]
+/// holds signed_distance, normal and contact_point as contact_if_overlapping gives them (what a
+/// force host reads; the surface points and radii are filled only by the scalar call, for the
+/// pairs the lanes leave to it). The warm starts as by contact_if_overlapping().
+inline void contact_if_overlapping_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs,
+                                         ContactGeometry* out, bool* overlapping) {
+  detail::ellipse_pair_batch<false>(jobs, out, overlapping);
+}
+
+}  // namespace shearjam

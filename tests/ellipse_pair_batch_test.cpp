@@ -1,0 +1,223 @@
+// The batched ellipse-ellipse contacts (geometry/ellipse_pair_batch.hpp) against the scalar
+// calls, pair by pair and bit for bit, on every instruction set the machine runs: the lanes must
+// give contact()'s and contact_if_overlapping()'s results and warm starts exactly, for any batch
+// length, with the pairs the lanes cannot settle left to the scalar call.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <random>
+#include <shearjam/geometry/contact.hpp>
+#include <shearjam/geometry/ellipse_pair_batch.hpp>
+#include <vector>
+
+namespace {
+
+using namespace shearjam;
+using detail::LaneIsa;
+
+/// Random ellipse pairs near contact (signed distance in [-0.1, 0.1] of the smaller width, any
+/// orientation, a in [0.5, 1.5], alpha in [1, 5]), the signed distance bisected along a ray.
+struct PairSet {
+  std::vector<Ellipse> si, sj;
+  std::vector<Pose> pi, pj;
+};
+
+PairSet near_contact_pairs(std::size_t count, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  PairSet set;
+  for (std::size_t p = 0; p < count; ++p) {
+    const double ai = 0.5 + U(rng), aj = 0.5 + U(rng);
+    const Ellipse si(ai, ai / (1.0 + 4.0 * U(rng))), sj(aj, aj / (1.0 + 4.0 * U(rng)));
+    const Pose pi_{Vec2{20.0 * U(rng) - 10.0, 20.0 * U(rng) - 10.0}, 2.0 * pi * U(rng)};
+    const double theta_j = 2.0 * pi * U(rng);
+    const Vec2 dir = unit(2.0 * pi * U(rng));
+    const double target = (0.2 * U(rng) - 0.1) * std::min(si.b, sj.b);
+    double lo = 0.0, hi = si.a + sj.a;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (contact(si, pi_, sj, Pose{pi_.centre + mid * dir, theta_j}).signed_distance < target ? lo
+                                                                                            : hi) =
+          mid;
+    }
+    set.si.push_back(si);
+    set.sj.push_back(sj);
+    set.pi.push_back(pi_);
+    set.pj.push_back(Pose{pi_.centre + 0.5 * (lo + hi) * dir, theta_j});
+  }
+  return set;
+}
+
+/// Warm starts as a host has them: most from the previous step of a slowly moving pair, and a
+/// share of the cases the fast path must refuse (none, unnormalised by round-off, far off).
+std::vector<WarmStart> host_like_warm_starts(const PairSet& set, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::vector<WarmStart> warm(set.si.size());
+  for (std::size_t p = 0; p < warm.size(); ++p) {
+    const double kind = U(rng);
+    if (kind < 0.05) continue;  // no warm start
+    Pose moved = set.pj[p];
+    moved.centre += 1e-4 * Vec2{U(rng) - 0.5, U(rng) - 0.5};
+    moved.set_theta(moved.theta + 1e-4 * (U(rng) - 0.5));
+    contact(set.si[p], set.pi[p], set.sj[p], moved, &warm[p]);
+    if (kind < 0.10) {
+      warm[p].nx *= 1.0 + 1e-12;  // |n|^2 - 1 = 2e-12: renormalised by the scalar path
+    } else if (kind < 0.15) {
+      const Vec2 n = Vec2{-warm[p].ny, warm[p].nx};  // 90 degrees off: the general path
+      warm[p].store(n);
+    }
+  }
+  return warm;
+}
+
+std::vector<ContactJob<Ellipse, Ellipse>> jobs_of(const PairSet& set, std::vector<WarmStart>& w,
+                                                  std::size_t begin, std::size_t end) {
+  std::vector<ContactJob<Ellipse, Ellipse>> jobs;
+  for (std::size_t p = begin; p < end; ++p)
+    jobs.push_back({&set.si[p], &set.pi[p], &set.sj[p], set.pj[p], &w[p]});
+  return jobs;
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_bits(const Vec2& a, const Vec2& b) {
+  return same_bits(a.x(), b.x()) && same_bits(a.y(), b.y());
+}
+bool same_bits(const WarmStart& a, const WarmStart& b) {
+  return same_bits(a.nx, b.nx) && same_bits(a.ny, b.ny) && a.valid == b.valid;
+}
+bool same_bits(const ContactGeometry& a, const ContactGeometry& b) {
+  return same_bits(a.signed_distance, b.signed_distance) && same_bits(a.normal, b.normal) &&
+         same_bits(a.contact_point, b.contact_point) && same_bits(a.point_i, b.point_i) &&
+         same_bits(a.point_j, b.point_j) && same_bits(a.radius_i, b.radius_i) &&
+         same_bits(a.radius_j, b.radius_j);
+}
+
+/// Every instruction set this machine runs, restoring the best one afterwards.
+std::vector<LaneIsa> runnable_isas() {
+  std::vector<LaneIsa> isas;
+  const LaneIsa best = detail::ellipse_batch_isa();
+  for (LaneIsa isa : {LaneIsa::scalar, LaneIsa::sse2, LaneIsa::avx2, LaneIsa::avx512})
+    if (static_cast<int>(isa) <= static_cast<int>(best)) isas.push_back(isa);
+  return isas;
+}
+struct IsaGuard {
+  LaneIsa saved = detail::ellipse_batch_isa();
+  ~IsaGuard() { detail::ellipse_batch_isa(saved); }
+};
+
+constexpr std::size_t kPairs = 3000;
+
+TEST(EllipsePairBatch, ContactBatchEqualsContactPairByPairBitForBitOnEveryInstructionSet) {
+  const PairSet set = near_contact_pairs(kPairs, 11);
+  const std::vector<WarmStart> warm0 = host_like_warm_starts(set, 12);
+  std::vector<WarmStart> warm_scalar = warm0;
+  std::vector<ContactGeometry> expected(kPairs);
+  for (std::size_t p = 0; p < kPairs; ++p)
+    expected[p] = contact(set.si[p], set.pi[p], set.sj[p], set.pj[p], &warm_scalar[p]);
+  IsaGuard guard;
+  for (LaneIsa isa : runnable_isas()) {
+    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    std::vector<WarmStart> warm = warm0;
+    std::vector<ContactGeometry> got(kPairs);
+    // uneven batch lengths, so that every remainder of a group of four occurs
+    std::size_t p = 0;
+    for (std::size_t len = 0; p < kPairs; len = (len + 1) % 11) {
+      const std::size_t end = std::min(kPairs, p + len);
+      const auto jobs = jobs_of(set, warm, p, end);
+      contact_batch(jobs, got.data() + p);
+      p = end;
+    }
+    for (std::size_t q = 0; q < kPairs; ++q) {
+      ASSERT_TRUE(same_bits(got[q], expected[q]))
+          << "pair " << q << " isa " << int(isa) << ": s " << got[q].signed_distance << " vs "
+          << expected[q].signed_distance;
+      ASSERT_TRUE(same_bits(warm[q], warm_scalar[q])) << "pair " << q << " isa " << int(isa);
+    }
+  }
+}
+
+TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEveryInstructionSet) {
+  const PairSet set = near_contact_pairs(kPairs, 21);
+  const std::vector<WarmStart> warm0 = host_like_warm_starts(set, 22);
+  std::vector<WarmStart> warm_scalar = warm0;
+  std::vector<ContactGeometry> expected(kPairs);
+  std::vector<char> expected_flag(kPairs);
+  for (std::size_t p = 0; p < kPairs; ++p)
+    expected_flag[p] = contact_if_overlapping(set.si[p], set.pi[p], set.sj[p], set.pj[p],
+                                              &warm_scalar[p], expected[p]);
+  IsaGuard guard;
+  for (LaneIsa isa : runnable_isas()) {
+    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    std::vector<WarmStart> warm = warm0;
+    std::vector<ContactGeometry> got(kPairs);
+    std::unique_ptr<bool[]> flag(new bool[kPairs]);
+    std::size_t p = 0;
+    for (std::size_t len = 0; p < kPairs; len = (len + 3) % 13) {
+      const std::size_t end = std::min(kPairs, p + len);
+      const auto jobs = jobs_of(set, warm, p, end);
+      contact_if_overlapping_batch(jobs, got.data() + p, flag.get() + p);
+      p = end;
+    }
+    long overlapping = 0;
+    for (std::size_t q = 0; q < kPairs; ++q) {
+      ASSERT_EQ(flag[q], bool(expected_flag[q])) << "pair " << q << " isa " << int(isa);
+      ASSERT_TRUE(same_bits(warm[q], warm_scalar[q])) << "pair " << q << " isa " << int(isa);
+      if (!flag[q]) continue;
+      ++overlapping;
+      ASSERT_TRUE(same_bits(got[q].signed_distance, expected[q].signed_distance) &&
+                  same_bits(got[q].normal, expected[q].normal) &&
+                  same_bits(got[q].contact_point, expected[q].contact_point))
+          << "pair " << q << " isa " << int(isa);
+    }
+    EXPECT_GT(overlapping, long(kPairs) / 4);  // both outcomes occur
+    EXPECT_LT(overlapping, 3 * long(kPairs) / 4);
+  }
+}
+
+TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToTheScalarCall) {
+  // White box: the groups themselves. Pairs with a warm start from the previous step must be
+  // settled in the lanes (else the batch would be the scalar loop, and the two tests above
+  // would not test the lanes); pairs without a warm start, or one 90 degrees off, must not be.
+  const PairSet set = near_contact_pairs(1024, 31);
+  std::vector<WarmStart> warm = host_like_warm_starts(set, 32);
+  const std::vector<WarmStart> warm0 = warm;
+  const auto jobs = jobs_of(set, warm, 0, 1024);
+  std::vector<ContactGeometry> out(1024);
+  std::unique_ptr<bool[]> flag(new bool[1024]);
+  std::vector<unsigned char> left(1024);
+  IsaGuard guard;
+  for (LaneIsa isa : runnable_isas()) {
+    if (isa == LaneIsa::scalar) continue;
+    detail::ellipse_batch_isa(isa);
+    warm = warm0;
+    ASSERT_EQ(
+        detail::ellipse_pair_groups<true>(jobs.data(), 1024, out.data(), flag.get(), left.data()),
+        1024u);
+    long settled = 0, eligible = 0;
+    for (std::size_t p = 0; p < 1024; ++p) {
+      const bool to_scalar = left[p];
+      const bool refused = !warm0[p].valid || std::abs(warm0[p].nx * warm0[p].nx +
+                                                       warm0[p].ny * warm0[p].ny - 1.0) > 1e-15;
+      if (refused) {
+        EXPECT_TRUE(to_scalar) << "pair " << p;
+        EXPECT_TRUE(same_bits(warm[p], warm0[p])) << "a lane left to the scalar call is untouched";
+        continue;
+      }
+      const Vec2 n0 = warm0[p].normal();
+      WarmStart w = warm0[p];
+      const ContactGeometry g = contact(set.si[p], set.pi[p], set.sj[p], set.pj[p], &w);
+      if (g.normal.dot(n0) < 0.999) {  // the far-off starts
+        EXPECT_TRUE(to_scalar) << "pair " << p;
+        continue;
+      }
+      ++eligible;
+      if (to_scalar) continue;
+      ++settled;
+      EXPECT_TRUE(same_bits(out[p], g)) << "pair " << p;
+    }
+    EXPECT_GT(settled, 9 * eligible / 10) << "isa " << int(isa);
+  }
+}
+
+}  // namespace
