@@ -591,5 +591,47 @@ TYPED_TEST(ContactGeometryOracle, SmallWarmOffsetsTakeTheOneEvaluationPathAndMee
   }
 }
 
+TYPED_TEST(ContactGeometryOracle, WarmOffsetsUpTo1e3TakeTheTwoEvaluationPathAndMeetTheAccuracy) {
+  // White box: from a warm normal 1e-4 or 1e-3 rad off (an implicit step's drift) the first
+  // step is too long for accept() to prove, but it is third order (series reversion), so the
+  // second evaluation is within ~1e-9 rad or less and its step is proven
+  // (detail::CommonNormal::try_warm's second stage): nearly every pair off a kink takes it, and
+  // its answer meets the oracle's tolerances. From 3e-2 rad the first step is above 1e-2 and the
+  // call must go to the general path.
+  using TI = typename TestFixture::SI;
+  using TJ = typename TestFixture::SJ;
+  if constexpr (!std::is_same_v<TI, Ellipse> && !std::is_same_v<TJ, Ellipse>) {
+    GTEST_SKIP() << "closed form, no common-normal solver";
+  } else {
+    using Solver = detail::CommonNormal<typename detail::ModelOf<TI>::type,
+                                        typename detail::ModelOf<TJ>::type>;
+    int tried = 0, taken = 0, failures = 0, far_taken = 0;
+    for (int k = 0; k < 2000 && failures <= 10; ++k) {
+      const auto [c, o] = this->random_in_range(256);
+      if (!o.unique) continue;
+      const Solver solver(typename detail::ModelOf<TI>::type(c.si, c.pi),
+                          typename detail::ModelOf<TJ>::type(c.sj, c.pj),
+                          c.pj.centre - c.pi.centre);
+      for (double offset : {1e-4, -1e-3}) {
+        WarmStart warm;
+        warm.store(unit(o.normal_angle + offset));
+        typename Solver::Eval e;
+        ++tried;
+        if (!solver.try_warm(&warm, e)) continue;
+        ++taken;
+        if (!this->agrees(c, solver.finish(e, c.pi, c.pj), o, "two-evaluation path")) ++failures;
+      }
+      WarmStart far;
+      far.store(unit(o.normal_angle + 3e-2));
+      typename Solver::Eval e;
+      if (solver.try_warm(&far, e)) ++far_taken;
+    }
+    EXPECT_EQ(failures, 0);
+    std::printf("two-evaluation path taken in %d of %d warm starts\n", taken, tried);
+    EXPECT_GT(taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * tried / 10);
+    EXPECT_EQ(far_taken, 0);
+  }
+}
+
 }  // namespace
 }  // namespace shearjam

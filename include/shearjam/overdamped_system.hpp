@@ -192,8 +192,12 @@ class OverdampedSystem {
   }
   /// Bytes held by the system's per-particle and per-pair data (capacities).
   std::size_t memory_bytes() const {
+    const auto& b = stiffness_scratch_;
     return forces_.memory_bytes() + particles_.shape.capacity() * sizeof(Shape) +
-           particles_.hydro.capacity() * sizeof(typename Hydro::particle_constants);
+           particles_.hydro.capacity() * sizeof(typename Hydro::particle_constants) +
+           b.pairs.capacity() * sizeof(b.pairs[0]) + b.jobs.capacity() * sizeof(b.jobs[0]) +
+           b.warm.capacity() * sizeof(WarmStart) + b.geometry.capacity() * sizeof(ContactGeometry) +
+           b.scalar.capacity() * sizeof(b.scalar[0]);
   }
 
   // ---- implicit steppers (policies/integrator/implicit_euler.hpp) ----------------------------
@@ -207,23 +211,31 @@ class OverdampedSystem {
   void contact_stiffness(const state_type& x, bool geometric, std::vector<PairStiffness>& out) {
     out.clear();
     const Law& law = forces_.contact_law();
-    forces_.visit_pairs(
-        particles_.shape, x, 0.0,
-        [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j, const Pose& pose_j,
-            bool /*wall*/) {
-          WarmStart warm = pair.warm;
-          const Shape& shape_i = particles_.shape[pair.i];
-          const ContactGeometry g = contact(shape_i, pose_i, shape_j, pose_j, &warm);
-          if (!(g.signed_distance < 0.0)) return;
-          const OverlapDerivatives d = overlap_derivatives(shape_i, pose_i, shape_j, pose_j, g);
-          PairStiffness p;
-          p.dof = pair_dofs(pair.i, pair.j);
-          p.K = shearjam::contact_stiffness(law, -g.signed_distance, d, geometric);
-          p.i = pair.i;
-          p.j = pair.j;
-          p.overlap = -g.signed_distance;
-          out.push_back(p);
-        });
+    auto add = [&](const NeighbourPair& pair, const Pose& pose_i, const auto& shape_j,
+                   const Pose& pose_j, const ContactGeometry& g) {
+      if (!(g.signed_distance < 0.0)) return;
+      const Shape& shape_i = particles_.shape[pair.i];
+      const OverlapDerivatives d = overlap_derivatives(shape_i, pose_i, shape_j, pose_j, g);
+      PairStiffness p;
+      p.dof = pair_dofs(pair.i, pair.j);
+      p.K = shearjam::contact_stiffness(law, -g.signed_distance, d, geometric);
+      p.i = pair.i;
+      p.j = pair.j;
+      p.overlap = -g.signed_distance;
+      out.push_back(p);
+    };
+    if constexpr (ContactForceField<Shape, Law, Boundary>::batched_pairs) {
+      stiffness_batch(x, add);
+    } else {
+      forces_.visit_pairs(particles_.shape, x, 0.0,
+                          [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j,
+                              const Pose& pose_j, bool /*wall*/) {
+                            WarmStart warm = pair.warm;
+                            const Shape& shape_i = particles_.shape[pair.i];
+                            add(pair, pose_i, shape_j, pose_j,
+                                contact(shape_i, pose_i, shape_j, pose_j, &warm));
+                          });
+    }
   }
 
   /// State entries of the coordinates of pair (i, j) (j >= n_: wall body j - n_): particle i ->
@@ -286,6 +298,61 @@ class OverdampedSystem {
   std::int32_t bottom_wall_count() const { return forces_.bottom_wall_count(); }
 
  private:
+  /// contact_stiffness for ellipse particles: the pairs in reach gathered, their ellipse-ellipse
+  /// contacts made in one contact_batch call (geometry/ellipse_pair_batch.hpp: the scalar
+  /// results bit for bit) on copies of the warm starts, then add(...) for each in pair order.
+  template <class Add>
+  void stiffness_batch(const state_type& x, Add&& add) {
+    using Field = ContactForceField<Shape, Law, Boundary>;
+    auto& b = stiffness_scratch_;
+    b.pairs.clear();
+    b.jobs.clear();
+    b.warm.clear();
+    b.scalar.clear();
+    forces_.visit_pairs(
+        particles_.shape, x, 0.0,
+        [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j, const Pose& pose_j,
+            bool /*wall*/) {
+          using SJ = std::decay_t<decltype(shape_j)>;
+          if constexpr (std::same_as<SJ, Ellipse>) {
+            b.pairs.push_back({&pair, static_cast<std::int32_t>(b.jobs.size())});
+            b.jobs.push_back({&particles_.shape[pair.i], &pose_i, &shape_j, pose_j, nullptr});
+            b.warm.push_back(pair.warm);
+          } else {
+            static_assert(!Field::batched_walls);
+            WarmStart warm = pair.warm;
+            b.pairs.push_back({&pair, -1 - static_cast<std::int32_t>(b.scalar.size())});
+            b.scalar.push_back({&pose_i, pose_j,
+                                contact(particles_.shape[pair.i], pose_i, shape_j, pose_j, &warm)});
+          }
+        });
+    for (std::size_t k = 0; k < b.jobs.size(); ++k) b.jobs[k].warm = &b.warm[k];
+    b.geometry.resize(b.jobs.size());
+    contact_batch(b.jobs, b.geometry.data());
+    for (const auto& [pair, r] : b.pairs) {
+      if (r >= 0) {
+        const auto& job = b.jobs[static_cast<std::size_t>(r)];
+        add(*pair, *job.pose_i, *job.sj, job.pose_j, b.geometry[static_cast<std::size_t>(r)]);
+      } else if constexpr (!Field::batched_walls && Field::has_walls) {
+        const auto& sc = b.scalar[static_cast<std::size_t>(-1 - r)];
+        add(*pair, *sc.pose_i, forces_.wall_shape(pair->j - n_), sc.pose_j, sc.g);
+      }
+    }
+  }
+  struct StiffnessScratch {
+    struct Scalar {
+      const Pose* pose_i;
+      Pose pose_j;
+      ContactGeometry g;
+    };
+    std::vector<std::pair<NeighbourPair*, std::int32_t>> pairs;  // r >= 0: job; < 0: -1 - scalar
+    std::vector<ContactJob<Ellipse, Ellipse>> jobs;
+    std::vector<WarmStart> warm;
+    std::vector<ContactGeometry> geometry;
+    std::vector<Scalar> scalar;
+  };
+  StiffnessScratch stiffness_scratch_;  // contact_stiffness' work arrays (ellipse particles)
+
   /// Force and torque balance of particle i; a disc variant skips its orientation entirely.
   BodyVelocity velocity_of(std::int32_t i, double theta, double y, double gammadot) const {
     const Vec2 force{forces_.fx()[i], forces_.fy()[i]};

@@ -347,14 +347,13 @@ class CommonNormal {
   }
 
   /// The warm-started fast path, tried before solve(): one evaluation at the stored normal and
-  /// one step d, the root of the quadratic Taylor model f' + f'' d + f''' d^2/2 by series
-  /// reversion from Newton's u = -f'/f'' (d = u - c u^2 + 2 c^2 u^3, c = f'''/2f'': the one
-  /// division can start as soon as f'' is known), kept only when accept() proves it and the
-  /// result is certified. False sends the call to solve(), which starts again from the same
-  /// normal. The stored normal is used as it is when |n|^2 is 1 to 1e-15 (f and its derivatives
-  /// scale with |n|; the step, the bounds and the certificate are scale-free to that order), so
-  /// that the renormalisation is off the dependency chain; a branch (not a blend) renormalises
-  /// it when round-off has built up beyond that.
+  /// one step d (reversion_step), kept when accept() proves it; else, when |d| < 1e-2, a second
+  /// evaluation at the normal turned by d and its step, kept when accept() proves that one; and
+  /// in either case only when the result is certified. False sends the call to solve(), which
+  /// starts again from the same normal. The stored normal is used as it is when |n|^2 is 1 to 1e-15
+  /// (f and its derivatives scale with |n|; the step, the bounds and the certificate are scale-free
+  /// to that order), so that the renormalisation is off the dependency chain; a branch (not a
+  /// blend) renormalises it when round-off has built up beyond that.
   [[gnu::always_inline]] bool try_warm(const WarmStart* warm, Eval& out) const {
     if constexpr (needs_phi) {
       return false;
@@ -371,12 +370,29 @@ class CommonNormal {
       if (on_kink(n)) return false;
       Eval p = eval(0.0, n, 0);
       if (!(p.f2 < 0.0)) return false;
-      const double q = 1.0 / p.f2, u = -p.f1 * q, cu = 0.5 * p.f3 * q * u;
-      const double d = u * (1.0 - cu * (1.0 - 2.0 * cu));
-      if (!accept(p, d, p.f_err)) return false;
+      double d = reversion_step(p);
+      if (!accept(p, d, p.f_err)) {
+        // A second evaluation at the stepped normal (rotate_by's Taylor branch) and its step:
+        // the series-reversion step is third order, so a first step of 1e-3 rad leaves ~1e-9.
+        if (!(std::abs(d) < 1e-2)) return false;
+        const Vec2 n2 = rotate_by(p.n, d);
+        if (on_kink(n2)) return false;
+        p = eval(0.0, n2, 0);
+        if (!(p.f2 < 0.0)) return false;
+        d = reversion_step(p);
+        if (!accept(p, d, p.f_err)) return false;
+      }
       out = polish(p, d);
       return certified(out);
     }
+  }
+
+  /// The root of the quadratic Taylor model f' + f'' d + f''' d^2/2 by series reversion from
+  /// Newton's u = -f'/f'': d = u - c u^2 + 2 c^2 u^3, c = f'''/2f'' (one division, which can
+  /// start as soon as f'' is known). Needs f'' < 0.
+  [[gnu::always_inline]] static double reversion_step(const Eval& p) {
+    const double q = 1.0 / p.f2, u = -p.f1 * q, cu = 0.5 * p.f3 * q * u;
+    return u * (1.0 - cu * (1.0 - 2.0 * cu));
   }
 
   /// A-posteriori test of a step d from p (off a kink) without a new evaluation. On

@@ -32,7 +32,7 @@ template <bool Full, class Job>
   using lanes::V;
   constexpr int W = lanes::W;
   // ---- gather (EllipseModel's constructor: A = 0.25 a a, ha = 0.5 a; r = c_j - c_i)
-  V len_i, wid_i, len_j, wid_j, cix, ciy, eix, eiy, cjx, cjy, ejx, ejy, nx, ny;
+  V len_i, wid_i, len_j, wid_j, cix, ciy, eix, eiy, cjx, cjy, ejx, ejy, wnx, wny;
   M valid;
   for (int k = 0; k < W; ++k) {
     const Job& q = jobs[k];
@@ -48,8 +48,8 @@ template <bool Full, class Job>
     cjy[k] = q.pose_j.centre.y();
     ejx[k] = q.pose_j.axis.x();
     ejy[k] = q.pose_j.axis.y();
-    nx[k] = q.warm->nx;
-    ny[k] = q.warm->ny;
+    wnx[k] = q.warm->nx;
+    wny[k] = q.warm->ny;
     valid[k] = q.warm->valid ? -1 : 0;
   }
   const V Ai = 0.25 * len_i * len_i, Bi = 0.25 * wid_i * wid_i, hai = 0.5 * len_i,
@@ -59,90 +59,128 @@ template <bool Full, class Job>
   const V rx = cjx - cix, ry = cjy - ciy;
 
   // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
+  V nx = wnx, ny = wny;
   M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15);
 
-  // ---- eval at n: EllipseModel::eval for both bodies, then f and its derivatives
+  // ---- one stage of try_warm at the normal (mx, my): EllipseModel::eval for both bodies, f and
+  // its derivatives, the series-reversion step d, and accept() with EllipseModel::bound4
+  constexpr double tol_angle = 1e-11, tol_s = 1e-13, tol_point = 1e-10, max_d = 1e-2;
+  const V wi = 2.0 * SHEARJAM_LANES_MIN(hai, hbi), wj = 2.0 * SHEARJAM_LANES_MIN(haj, hbj);
+  const V w = SHEARJAM_LANES_MIN(wi, wj);
   struct Support {
     V h, h1, h2, h3, inv, c, s, k;
   };
-  auto support = [&](const V& A, const V& B, const V& ex, const V& ey) {
-    Support v;
-    v.c = nx * ex + ny * ey;  // n.e
-    v.s = ex * ny - ey * nx;  // e x n
-    v.k = B - A;
-    const V kcs = v.k * v.c * v.s, k2 = v.k * (v.c * v.c - v.s * v.s);
-    const V g = A * v.c * v.c + B * v.s * v.s;
-    lanes::sqrt_into(g, v.h);
-    const V ig = 1.0 / g;
-    v.inv = v.h * ig;
-    v.h1 = kcs * v.inv;
-    v.h2 = (k2 - kcs * kcs * ig) * v.inv;
-    v.h3 = -v.h1 * (4.0 + 3.0 * (v.h2 * v.inv));
-    return v;
+  struct Stage {
+    Support si, sj;
+    V f, f1, f2, f3, d, e_f;
+    M concave, accepted;
   };
-  Support si = support(Ai, Bi, eix, eiy), sj = support(Aj, Bj, ejx, ejy);
-  const V ndr = nx * rx + ny * ry, pdr = (-ny) * rx + nx * ry;  // n.r, perp(n).r
-  V f = ndr - si.h - sj.h;
-  const V f1 = pdr - si.h1 - sj.h1;
-  const V f2 = -ndr - si.h2 - sj.h2;
-  const V f3 = -pdr - si.h3 - sj.h3;
-  ok &= f2 < 0.0;
+  auto stage = [&](const V& mx, const V& my) {
+    auto support = [&](const V& A, const V& B, const V& ex, const V& ey) {
+      Support v;
+      v.c = mx * ex + my * ey;  // n.e
+      v.s = ex * my - ey * mx;  // e x n
+      v.k = B - A;
+      const V kcs = v.k * v.c * v.s, k2 = v.k * (v.c * v.c - v.s * v.s);
+      const V g = A * v.c * v.c + B * v.s * v.s;
+      lanes::sqrt_into(g, v.h);
+      const V ig = 1.0 / g;
+      v.inv = v.h * ig;
+      v.h1 = kcs * v.inv;
+      v.h2 = (k2 - kcs * kcs * ig) * v.inv;
+      v.h3 = -v.h1 * (4.0 + 3.0 * (v.h2 * v.inv));
+      return v;
+    };
+    Stage st;
+    st.si = support(Ai, Bi, eix, eiy);
+    st.sj = support(Aj, Bj, ejx, ejy);
+    const V ndr = mx * rx + my * ry, pdr = (-my) * rx + mx * ry;  // n.r, perp(n).r
+    st.f = ndr - st.si.h - st.sj.h;
+    st.f1 = pdr - st.si.h1 - st.sj.h1;
+    st.f2 = -ndr - st.si.h2 - st.sj.h2;
+    st.f3 = -pdr - st.si.h3 - st.sj.h3;
+    st.concave = st.f2 < 0.0;
+    const V q = 1.0 / st.f2, u = -st.f1 * q, cu = 0.5 * st.f3 * q * u;  // reversion_step
+    const V d = u * (1.0 - cu * (1.0 - 2.0 * cu));
+    st.d = d;
+    // accept(); rotate_by's Taylor branch needs |d| < 1e-2, so a step of exactly 1e-2 goes to
+    // the scalar call as well
+    const V D = SHEARJAM_LANES_ABS(d), T = 2.0 * (D + tol_angle);
+    struct Bound {
+      V d4, rho;
+      M finite;
+    };
+    auto bound4 = [&](const Support& v, const V& A, const V& B) {
+      const V akT = SHEARJAM_LANES_ABS(v.k) * T;
+      const V g1 = SHEARJAM_LANES_ABS(2.0 * (v.k * v.c * v.s)),
+              g2 = SHEARJAM_LANES_ABS(2.0 * (v.k * (v.c * v.c - v.s * v.s)));
+      const V eps = (g1 + akT) * T * (v.inv * v.inv);
+      const V G1 = g1 + 2.0 * akT, G2 = g2 + 4.0 * akT, G1s = G1 * G1;
+      const V I = v.inv * (1.0 + eps), I2 = I * I;
+      const V d4 = I * (2.0 * G2 + I2 * (0.75 * (G2 * G2) +
+                                         G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
+      return Bound{d4, A * B * (I * I2), eps <= 0.5};  // eps > 1/2: no bound, the scalar rejects
+    };
+    const Bound bd_i = bound4(st.si, Ai, Bi), bd_j = bound4(st.sj, Aj, Bj);
+    const V M4 = SHEARJAM_LANES_ABS(ndr) + T * SHEARJAM_LANES_ABS(pdr) + bd_i.d4 + bd_j.d4;
+    const V a3T = SHEARJAM_LANES_ABS(st.f3) * T, M4T = 0.5 * M4 * T * T;
+    const V m = -(st.f2 + a3T + M4T);
+    const V D3 = D * D * D * (1.0 / 6.0);
+    const V P = SHEARJAM_LANES_ABS(st.f1 + st.f2 * d + 0.5 * st.f3 * d * d) + M4 * D3;
+    const V M2 = -st.f2 + a3T + M4T;
+    st.e_f = 0.25 * M4 * D3 * D + 0.5 * M2 * tol_angle * tol_angle;
+    const V e_h = SHEARJAM_LANES_MAX(bd_i.d4, bd_j.d4) * D3 * (1.0 + 0.25 * D);
+    st.accepted = st.concave & (D < max_d) & bd_i.finite & bd_j.finite & (m > 0.0) &
+                  (P <= tol_angle * m) & (st.e_f <= tol_s * w) &
+                  (SHEARJAM_LANES_MAX(bd_i.rho, bd_j.rho) * P <= (tol_point * w - e_h) * m);
+    return st;
+  };
+  // n turned by d (rotate_by's Taylor branch, |d| < 1e-2)
+  auto rotate = [](V& mx, V& my, const V& d) {
+    const V t2 = d * d, t4 = t2 * t2;
+    const V s = d * ((1.0 - t2 * (1.0 / 6.0)) + t4 * (1.0 / 120.0));
+    const V c = (1.0 - 0.5 * t2) + t4 * ((1.0 / 24.0) - t2 * (1.0 / 720.0));
+    const V rx_ = c * mx - s * my, ry_ = s * mx + c * my;
+    mx = rx_;
+    my = ry_;
+  };
 
-  // ---- the step: series reversion of the quadratic model from Newton's u
-  const V q = 1.0 / f2, u = -f1 * q, cu = 0.5 * f3 * q * u;
-  const V d = u * (1.0 - cu * (1.0 - 2.0 * cu));
-
-  // ---- accept (CommonNormal::accept with EllipseModel::bound4); rotate_by's Taylor branch
-  // needs |d| < 1e-2, so a step of exactly 1e-2 goes to the scalar call as well
-  constexpr double tol_angle = 1e-11, tol_s = 1e-13, tol_point = 1e-10, max_d = 1e-2;
-  const V D = SHEARJAM_LANES_ABS(d), T = 2.0 * (D + tol_angle);
-  ok &= D < max_d;
-  struct Bound {
-    V d4, rho;
-    M finite;
-  };
-  auto bound4 = [&](const Support& v, const V& A, const V& B) {
-    const V akT = SHEARJAM_LANES_ABS(v.k) * T;
-    const V g1 = SHEARJAM_LANES_ABS(2.0 * (v.k * v.c * v.s)),
-            g2 = SHEARJAM_LANES_ABS(2.0 * (v.k * (v.c * v.c - v.s * v.s)));
-    const V eps = (g1 + akT) * T * (v.inv * v.inv);
-    const V G1 = g1 + 2.0 * akT, G2 = g2 + 4.0 * akT, G1s = G1 * G1;
-    const V I = v.inv * (1.0 + eps), I2 = I * I;
-    const V d4 =
-        I *
-        (2.0 * G2 + I2 * (0.75 * (G2 * G2) + G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
-    return Bound{d4, A * B * (I * I2), eps <= 0.5};  // eps > 1/2: no bound, the scalar rejects
-  };
-  const Bound bd_i = bound4(si, Ai, Bi), bd_j = bound4(sj, Aj, Bj);
-  ok &= bd_i.finite & bd_j.finite;
-  const V M4 = SHEARJAM_LANES_ABS(ndr) + T * SHEARJAM_LANES_ABS(pdr) + bd_i.d4 + bd_j.d4;
-  const V a3T = SHEARJAM_LANES_ABS(f3) * T, M4T = 0.5 * M4 * T * T;
-  const V m = -(f2 + a3T + M4T);
-  const V D3 = D * D * D * (1.0 / 6.0);
-  const V P = SHEARJAM_LANES_ABS(f1 + f2 * d + 0.5 * f3 * d * d) + M4 * D3;
-  ok &= (m > 0.0) & (P <= tol_angle * m);
-  const V wi = 2.0 * SHEARJAM_LANES_MIN(hai, hbi), wj = 2.0 * SHEARJAM_LANES_MIN(haj, hbj);
-  const V w = SHEARJAM_LANES_MIN(wi, wj);
-  const V M2 = -f2 + a3T + M4T;
-  const V e_f = 0.25 * M4 * D3 * D + 0.5 * M2 * tol_angle * tol_angle;
-  const V e_h = SHEARJAM_LANES_MAX(bd_i.d4, bd_j.d4) * D3 * (1.0 + 0.25 * D);
-  ok &= (e_f <= tol_s * w) &
-        (SHEARJAM_LANES_MAX(bd_i.rho, bd_j.rho) * P <= (tol_point * w - e_h) * m);
+  Stage st = stage(nx, ny);
+  // the second stage where the first step was not proven but is below 1e-2 and f concave
+  const M second = ok & st.concave & ~st.accepted & (SHEARJAM_LANES_ABS(st.d) < max_d);
+  ok &= st.accepted;
+  if (!lanes::none(second)) {
+    V mx = nx, my = ny;
+    rotate(mx, my, st.d);
+    const Stage nd = stage(mx, my);
+    nx = second ? mx : nx;
+    ny = second ? my : ny;
+    for (auto [to, from] : {std::pair{&st.si, &nd.si}, std::pair{&st.sj, &nd.sj}}) {
+      to->h = second ? from->h : to->h;
+      to->h1 = second ? from->h1 : to->h1;
+      to->h2 = second ? from->h2 : to->h2;
+      to->h3 = second ? from->h3 : to->h3;
+    }
+    st.f = second ? nd.f : st.f;
+    st.f1 = second ? nd.f1 : st.f1;
+    st.f2 = second ? nd.f2 : st.f2;
+    st.f3 = second ? nd.f3 : st.f3;
+    st.d = second ? nd.d : st.d;
+    st.e_f = second ? nd.e_f : st.e_f;
+    ok |= second & nd.accepted;
+  }
   if (lanes::none(ok)) {
     for (int k = 0; k < W; ++k) left[k] = 1;
     return;
   }
+  Support& si = st.si;
+  Support& sj = st.sj;
+  V f = st.f;
+  const V f1 = st.f1, f2 = st.f2, f3 = st.f3, d = st.d, e_f = st.e_f;
 
   // ---- polish: rotate n by d (Taylor) and move h, h' by the third-order Taylor series of h
   const V dd2 = 0.5 * d * d, dd3 = dd2 * d * (1.0 / 3.0);
-  {
-    const V t2 = d * d, t4 = t2 * t2;
-    const V s = d * ((1.0 - t2 * (1.0 / 6.0)) + t4 * (1.0 / 120.0));
-    const V c = (1.0 - 0.5 * t2) + t4 * ((1.0 / 24.0) - t2 * (1.0 / 720.0));
-    const V mx = c * nx - s * ny, my = s * nx + c * ny;
-    nx = mx;
-    ny = my;
-  }
+  rotate(nx, ny, d);
   for (Support* v : {&si, &sj}) {
     v->h = v->h + (v->h1 * d + v->h2 * dd2 + v->h3 * dd3);
     v->h1 = v->h1 + (v->h2 * d + v->h3 * dd2);
