@@ -75,8 +75,9 @@ template <bool Full, class Job>
     V f, f1, f2, f3, d, e_f;
     M concave, accepted;
   };
-  auto stage = [&](const V& mx, const V& my) {
-    auto support = [&](const V& A, const V& B, const V& ex, const V& ey) {
+  auto stage = [&](const V& mx, const V& my) __attribute__((always_inline)) {
+    auto support = [&](const V& A, const V& B, const V& ex, const V& ey)
+        __attribute__((always_inline)) {
       Support v;
       v.c = mx * ex + my * ey;  // n.e
       v.s = ex * my - ey * mx;  // e x n
@@ -110,7 +111,7 @@ template <bool Full, class Job>
       V d4, rho;
       M finite;
     };
-    auto bound4 = [&](const Support& v, const V& A, const V& B) {
+    auto bound4 = [&](const Support& v, const V& A, const V& B) __attribute__((always_inline)) {
       const V akT = SHEARJAM_LANES_ABS(v.k) * T;
       const V g1 = SHEARJAM_LANES_ABS(2.0 * (v.k * v.c * v.s)),
               g2 = SHEARJAM_LANES_ABS(2.0 * (v.k * (v.c * v.c - v.s * v.s)));
@@ -136,7 +137,7 @@ template <bool Full, class Job>
     return st;
   };
   // n turned by d (rotate_by's Taylor branch, |d| < 1e-2)
-  auto rotate = [](V& mx, V& my, const V& d) {
+  auto rotate = [](V & mx, V & my, const V& d) __attribute__((always_inline)) {
     const V t2 = d * d, t4 = t2 * t2;
     const V s = d * ((1.0 - t2 * (1.0 / 6.0)) + t4 * (1.0 / 120.0));
     const V c = (1.0 - 0.5 * t2) + t4 * ((1.0 / 24.0) - t2 * (1.0 / 720.0));
