@@ -102,7 +102,7 @@ void print(const char* what, const Config<SI, SJ>& c, const ContactGeometry& g,
 
 template <class P>
 class ContactGeometryOracle : public ::testing::Test {
- protected:
+ public:  // for the free test helpers below
   using SI = typename P::I;
   using SJ = typename P::J;
   using C = Config<SI, SJ>;
@@ -555,81 +555,70 @@ TYPED_TEST(ContactGeometryOracle, WarmStartFromABadAngleStillGivesTheRightAnswer
   EXPECT_EQ(failures, 0);
 }
 
+/// White box, for pairs with a common-normal solver: over random pairs with a unique normal, how
+/// many warm starts `offset` rad off the oracle's normal the fast path
+/// (detail::CommonNormal::try_warm) takes, and how many of its answers miss the oracle.
+struct FastPathCount {
+  int tried = 0, taken = 0, failures = 0;
+};
+template <class Fixture>
+FastPathCount fast_path_count(Fixture& fx, std::initializer_list<double> offsets,
+                              const char* what) {
+  using TI = typename Fixture::SI;
+  using TJ = typename Fixture::SJ;
+  using MI = typename detail::ModelOf<TI>::type;
+  using MJ = typename detail::ModelOf<TJ>::type;
+  FastPathCount n;
+  for (int k = 0; k < 2000 && n.failures <= 10; ++k) {
+    const auto [c, o] = fx.random_in_range(256);
+    if (!o.unique) continue;
+    const detail::CommonNormal<MI, MJ> solver(MI(c.si, c.pi), MJ(c.sj, c.pj),
+                                              c.pj.centre - c.pi.centre);
+    for (double offset : offsets) {
+      WarmStart warm;
+      warm.store(unit(o.normal_angle + offset));
+      typename detail::CommonNormal<MI, MJ>::Eval e;
+      ++n.tried;
+      if (!solver.try_warm(&warm, e)) continue;
+      ++n.taken;
+      if (!fx.agrees(c, solver.finish(e, c.pi, c.pj), o, what)) ++n.failures;
+    }
+  }
+  std::printf("%s taken in %d of %d warm starts\n", what, n.taken, n.tried);
+  return n;
+}
+
 TYPED_TEST(ContactGeometryOracle, SmallWarmOffsetsTakeTheOneEvaluationPathAndMeetTheAccuracy) {
-  // White box: the pairs solved by the common-normal solver accept one step from a warm normal
-  // within 1e-6 and 1e-5 rad of the optimum (the drift of a dynamics step) without a second
-  // evaluation (detail::CommonNormal::try_warm), and that answer itself meets the oracle's
-  // tolerances. Spherocylinder flank contacts (the optimum on a kink) are left to the general
-  // path.
+  // The pairs solved by the common-normal solver accept one step from a warm normal within 1e-6
+  // and 1e-5 rad of the optimum (the drift of an explicit dynamics step) without a second
+  // evaluation, and that answer itself meets the oracle's tolerances. Spherocylinder flank
+  // contacts (the optimum on a kink) are left to the general path.
   using TI = typename TestFixture::SI;
   using TJ = typename TestFixture::SJ;
   if constexpr (!std::is_same_v<TI, Ellipse> && !std::is_same_v<TJ, Ellipse>) {
     GTEST_SKIP() << "closed form, no common-normal solver";
   } else {
-    using Solver = detail::CommonNormal<typename detail::ModelOf<TI>::type,
-                                        typename detail::ModelOf<TJ>::type>;
-    int tried = 0, taken = 0, failures = 0;
-    for (int k = 0; k < 2000 && failures <= 10; ++k) {
-      const auto [c, o] = this->random_in_range(256);
-      if (!o.unique) continue;
-      for (double offset : {1e-6, -1e-5}) {
-        WarmStart warm;
-        warm.store(unit(o.normal_angle + offset));
-        const Solver solver(typename detail::ModelOf<TI>::type(c.si, c.pi),
-                            typename detail::ModelOf<TJ>::type(c.sj, c.pj),
-                            c.pj.centre - c.pi.centre);
-        typename Solver::Eval e;
-        ++tried;
-        if (!solver.try_warm(&warm, e)) continue;
-        ++taken;
-        if (!this->agrees(c, solver.finish(e, c.pi, c.pj), o, "one-evaluation path")) ++failures;
-      }
-    }
-    EXPECT_EQ(failures, 0);
-    std::printf("one-evaluation path taken in %d of %d warm starts\n", taken, tried);
-    EXPECT_GT(taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * tried / 10);
+    const FastPathCount n = fast_path_count(*this, {1e-6, -1e-5}, "one-evaluation path");
+    EXPECT_EQ(n.failures, 0);
+    EXPECT_GT(n.taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * n.tried / 10);
   }
 }
 
 TYPED_TEST(ContactGeometryOracle, WarmOffsetsUpTo1e3TakeTheTwoEvaluationPathAndMeetTheAccuracy) {
-  // White box: from a warm normal 1e-4 or 1e-3 rad off (an implicit step's drift) the first
-  // step is too long for accept() to prove, but it is third order (series reversion), so the
-  // second evaluation is within ~1e-9 rad or less and its step is proven
-  // (detail::CommonNormal::try_warm's second stage): nearly every pair off a kink takes it, and
-  // its answer meets the oracle's tolerances. From 3e-2 rad the first step is above 1e-2 and the
-  // call must go to the general path.
+  // From a warm normal 1e-4 or 1e-3 rad off the first step is too long for accept() to prove,
+  // but it is third order (series reversion), so the second evaluation is within ~1e-9 rad or
+  // less and its step is proven (try_warm's second stage): nearly every pair off a kink takes
+  // it, and its answer meets the oracle's tolerances. From 3e-2 rad the first step is above
+  // 1e-2 and the call must go to the general path.
   using TI = typename TestFixture::SI;
   using TJ = typename TestFixture::SJ;
   if constexpr (!std::is_same_v<TI, Ellipse> && !std::is_same_v<TJ, Ellipse>) {
     GTEST_SKIP() << "closed form, no common-normal solver";
   } else {
-    using Solver = detail::CommonNormal<typename detail::ModelOf<TI>::type,
-                                        typename detail::ModelOf<TJ>::type>;
-    int tried = 0, taken = 0, failures = 0, far_taken = 0;
-    for (int k = 0; k < 2000 && failures <= 10; ++k) {
-      const auto [c, o] = this->random_in_range(256);
-      if (!o.unique) continue;
-      const Solver solver(typename detail::ModelOf<TI>::type(c.si, c.pi),
-                          typename detail::ModelOf<TJ>::type(c.sj, c.pj),
-                          c.pj.centre - c.pi.centre);
-      for (double offset : {1e-4, -1e-3}) {
-        WarmStart warm;
-        warm.store(unit(o.normal_angle + offset));
-        typename Solver::Eval e;
-        ++tried;
-        if (!solver.try_warm(&warm, e)) continue;
-        ++taken;
-        if (!this->agrees(c, solver.finish(e, c.pi, c.pj), o, "two-evaluation path")) ++failures;
-      }
-      WarmStart far;
-      far.store(unit(o.normal_angle + 3e-2));
-      typename Solver::Eval e;
-      if (solver.try_warm(&far, e)) ++far_taken;
-    }
-    EXPECT_EQ(failures, 0);
-    std::printf("two-evaluation path taken in %d of %d warm starts\n", taken, tried);
-    EXPECT_GT(taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * tried / 10);
-    EXPECT_EQ(far_taken, 0);
+    const FastPathCount n = fast_path_count(*this, {1e-4, -1e-3}, "two-evaluation path");
+    EXPECT_EQ(n.failures, 0);
+    EXPECT_GT(n.taken, (std::is_same_v<TJ, Spherocylinder> ? 5 : 9) * n.tried / 10);
+    EXPECT_EQ(fast_path_count(*this, {3e-2}, "fast path from 3e-2 rad").taken, 0);
   }
 }
 
