@@ -582,7 +582,7 @@ class ContactForceField {
     c.out = (Deferring && c.mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
     if (Deferring && c.out) *c.out = Deferred{};
     c.d2 = c.dx * c.dx + c.dy * c.dy;
-    return c.d2 < reach * reach;
+    return !(c.d2 >= reach * reach);  // not `<`: a NaN distance is not skipped here
   }
 
   /// The image of body b nearest to a, built in registers (no partial store).
@@ -675,9 +675,7 @@ class ContactForceField {
     }
   }
 
-  /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
-  /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
-  /// another shape) by the scalar call, then every overlapping candidate added in pair order.
+  /// One thread's work arrays for batched_block, sized for a block (allocated once).
   struct BatchScratch {
     struct Candidate {
       PairStart start;
@@ -702,6 +700,9 @@ class ContactForceField {
                             2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
     }
   };
+  /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
+  /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
+  /// another shape) by the scalar call, then every overlapping candidate added in pair order.
   template <bool Deferring>
   void batched_block(const std::vector<Shape>& shapes, std::size_t p0, std::size_t p1,
                      std::int32_t& d, BatchScratch& b, BlockStats& s) {
