@@ -82,11 +82,6 @@ constexpr int W = SHEARJAM_LANES_WIDTH;
 typedef double V __attribute__((vector_size(8 * W)));
 typedef long M __attribute__((vector_size(8 * W)));
 typedef double V2 __attribute__((vector_size(16)));
-[[gnu::always_inline]] inline bool none(const M& m) {
-  long any = 0;
-  for (int k = 0; k < W; ++k) any |= m[k];
-  return any == 0;
-}
 [[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
   for (int k = 0; k < W; k += 2) {
     const V2 r = _mm_sqrt_pd(V2{x[k], x[k + 1]});
@@ -110,11 +105,6 @@ constexpr int W = SHEARJAM_LANES_WIDTH;
 typedef double V __attribute__((vector_size(8 * W)));
 typedef long M __attribute__((vector_size(8 * W)));
 typedef double V4 __attribute__((vector_size(32)));
-[[gnu::always_inline]] inline bool none(const M& m) {
-  long any = 0;
-  for (int k = 0; k < W; ++k) any |= m[k];
-  return any == 0;
-}
 [[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
   for (int k = 0; k < W; k += 4) {
     const V4 r = _mm256_sqrt_pd(V4{x[k], x[k + 1], x[k + 2], x[k + 3]});
@@ -137,11 +127,6 @@ namespace lanes {
 constexpr int W = SHEARJAM_LANES_WIDTH;
 typedef double V __attribute__((vector_size(8 * W)));
 typedef long M __attribute__((vector_size(8 * W)));
-[[gnu::always_inline]] inline bool none(const M& m) {
-  long any = 0;
-  for (int k = 0; k < W; ++k) any |= m[k];
-  return any == 0;
-}
 // (the masked form: the plain one starts from _mm512_undefined_pd, which GCC 12 flags as
 // maybe uninitialised)
 [[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {

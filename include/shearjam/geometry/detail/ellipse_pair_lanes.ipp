@@ -14,12 +14,19 @@
 // would have without the batch.
 //
 // The including file provides namespace lanes (W: lanes per group, V: W doubles, M: their lane
-// mask, none(M), sqrt_into(x, out)) for its instruction set. |x|, std::min and std::max are
+// mask, sqrt_into(x, out)) for its instruction set. |x|, std::min and std::max are
 // written out as macros, not functions: with the baseline instruction set a function returning V
 // draws GCC's -Wpsabi note (a 32-byte vector return), though none is ever called out of line.
 #define SHEARJAM_LANES_ABS(x) ((V)((M)(x)&0x7fffffffffffffffL))
 #define SHEARJAM_LANES_MIN(a, b) ((b) < (a) ? (b) : (a))  // std::min(a, b)
 #define SHEARJAM_LANES_MAX(a, b) ((a) < (b) ? (b) : (a))  // std::max(a, b)
+
+/// True when no lane of m is set.
+[[gnu::always_inline]] inline bool no_lane(const lanes::M& m) {
+  long any = 0;
+  for (int k = 0; k < lanes::W; ++k) any |= m[k];
+  return any == 0;
+}
 
 /// One group of lanes::W pairs: left[k] = 1 for the lanes the caller must evaluate with the
 /// scalar call, 0 for those whose results are written here. Full: every field of
@@ -150,7 +157,7 @@ template <bool Full, class Job>
   // the second stage where the first step was not proven but is below 1e-2 and f concave
   const M second = ok & st.concave & ~st.accepted & (SHEARJAM_LANES_ABS(st.d) < max_d);
   ok &= st.accepted;
-  if (!lanes::none(second)) {
+  if (!no_lane(second)) {
     V mx = nx, my = ny;
     rotate(mx, my, st.d);
     const Stage nd = stage(mx, my);
@@ -170,7 +177,7 @@ template <bool Full, class Job>
     st.e_f = second ? nd.e_f : st.e_f;
     ok |= second & nd.accepted;
   }
-  if (lanes::none(ok)) {
+  if (no_lane(ok)) {
     for (int k = 0; k < W; ++k) left[k] = 1;
     return;
   }
