@@ -19,8 +19,9 @@
 namespace shearjam {
 
 /// Version 3: ProtocolProgress gained loaded_strain (steady preparation). Version 4: the
-/// stepper memory (SteppingMemory: reals, integers) after the neighbour list.
-inline constexpr char checkpoint_format_version = 4;
+/// stepper memory (SteppingMemory: reals, integers) after the neighbour list. Version 5:
+/// ProtocolProgress gained steer_near (a continued preparation takes the same intervals).
+inline constexpr char checkpoint_format_version = 5;
 
 class CheckpointWriter {
  public:

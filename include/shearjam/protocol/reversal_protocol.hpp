@@ -106,6 +106,9 @@ struct ProtocolProgress {
   int arrested_forward = 0, arrested_reversed = 0, arrested_second = 0;
   double arrest_strain_reversed = 0.0, arrest_strain_second = 0.0;
   // arrest window history is rebuilt from the last rows after a restart
+  // preparation: phi was within 0.01 of its target at the last sample, so the next interval is
+  // the short one (kept here, not in a local, so that a continued run takes the same intervals)
+  int steer_near = 0;
 };
 
 struct RealizationSummary {
@@ -193,8 +196,8 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
     // so that its fluctuations through the tolerance band are caught.
     const double wall_time = sim.system().parameters().wall_drag / (ps.pressure * L);
     double phi = 0.0;
-    bool near = false;
     while (true) {
+      const bool near = pr.steer_near != 0;
       sim.set_driving({Control::pressure, pr.shear_rate, ps.pressure, 0.0});
       const double interval = std::max(0.1 / pr.shear_rate, wall_time);
       const double duration = near ? std::min(0.01 / pr.shear_rate, interval) : interval;
@@ -203,7 +206,7 @@ RealizationSummary run_reversal_protocol(Sim& sim, const ProtocolSettings& ps, P
       pr.steer_clock += duration;
       const Observables o = observe();
       phi = o.phi;
-      near = ps.steer_phi && std::abs(phi - ps.phi_target) < 0.01;
+      pr.steer_near = ps.steer_phi && std::abs(phi - ps.phi_target) < 0.01;
       if (sink.preparation_row) sink.preparation_row(o);
       if (sink.progress) sink.progress(pr, o);
       // Shear stress on the top wall under rate control, eta gammadot - F_x / L, averaged with
