@@ -19,8 +19,7 @@ void run_scene(benchmark::State& state, double aspect) {
   s.threads = static_cast<int>(state.range(1));
   s.aspect = aspect;
   auto sim = make_scene<Shape>(s);
-  const int warm = std::max(200, static_cast<int>(2e6 / s.particles));
-  sim.advance_to(warm * s.dt);  // relax the lattice overlaps
+  sim.advance_to(warm_up_steps(s) * s.dt);  // relax the lattice, let the flow settle
   const long builds0 = sim.system().neighbours().builds();
   long steps = 0;
   const int chunk = std::max(1, static_cast<int>(2e5 / s.particles));

@@ -18,6 +18,9 @@ import argparse, json, os, re, subprocess, sys, tempfile
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 GRID = {900: (30, 30), 10000: (100, 100), 100000: (400, 250)}
+# Untimed warm-up, the same for every N and for both codes: a strain of 0.05 (gammadot 0.05,
+# dt 2e-4), as bench/peers/scene.hpp's warm_up_steps (the flow is settled after it).
+WARM_STEPS = 5000
 
 
 def load():
@@ -30,7 +33,7 @@ def lammps(n):
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, 'screen')
         subprocess.run(['lmp', '-in', os.path.join(HERE, 'discs.in'), '-var', 'nx', str(nx),
-                        '-var', 'ny', str(ny), '-var', 'warm', str(steps // 2), '-var', 'steps',
+                        '-var', 'ny', str(ny), '-var', 'warm', str(WARM_STEPS), '-var', 'steps',
                         str(steps), '-log', 'none', '-screen', out], check=True, cwd=d,
                        env=dict(os.environ, OMP_NUM_THREADS='1'))
         text = open(out).read()
@@ -46,7 +49,7 @@ def lammps_rods(n):
                        check=True)
         out = os.path.join(d, 'screen')
         subprocess.run(['lmp', '-in', os.path.join(HERE, 'rods.in'), '-var', 'data', data,
-                        '-var', 'warm', str(steps // 2), '-var', 'steps', str(steps),
+                        '-var', 'warm', str(WARM_STEPS), '-var', 'steps', str(steps),
                         '-log', 'none', '-screen', out], check=True, cwd=d,
                        env=dict(os.environ, OMP_NUM_THREADS='1'))
         text = open(out).read()

@@ -4,7 +4,8 @@
 // slightly jittered in angle, between two rough disc walls whose height is chosen so that the
 // packing fraction of the flowing particles between the wall lines is phi. Rate control (the top
 // wall moves at gammadot H), Stokes drag with eta_f = 1, Hookean contacts of stiffness k. The
-// lattice overlaps relax during a warm-up that the benchmarks do not time.
+// lattice overlaps relax and the flow settles during a warm-up that the benchmarks do not time
+// (warm_up_steps).
 #pragma once
 
 #include <cmath>
@@ -79,6 +80,18 @@ SceneSimulation<Shape, Integrator> make_scene(const SceneSettings& s,
                                           : Driving{Control::rate, s.shear_rate, 0.0, 0.0});
   is.dt = s.dt;
   return SceneSimulation<Shape, Integrator>(std::move(sys), std::move(x), is);
+}
+
+/// Steps of the untimed warm-up before a scene is timed: a strain of 0.05 whatever N. The
+/// lattice turns into a sheared disordered packing over about that strain, and while it does the
+/// particles move far from the affine flow, so the neighbour list is rebuilt several times more
+/// often than in the steady flow (N = 1e4 discs: every 62 steps in the 250 steps after 200, at
+/// most once in the 250 after 2200; docs/performance.md). The earlier warm-up of 2e6 / N steps
+/// (at least 200) made the scenes with N >= 1e4 time that transient. bench/peers/run_peers.py
+/// gives LAMMPS the same warm-up.
+inline constexpr double warm_up_strain = 0.05;
+inline int warm_up_steps(const SceneSettings& s) {
+  return static_cast<int>(std::lround(warm_up_strain / (s.shear_rate * s.dt)));
 }
 
 /// Neighbour pairs per flowing particle, as LAMMPS reports "Ave neighs/atom" for a half list.
