@@ -43,6 +43,7 @@
 #include <shearjam/geometry/separation_certificate.hpp>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace shearjam {
@@ -193,12 +194,8 @@ class ContactForceField {
     fy_.resize(n_);
     torque_.resize(n_);
     contact_count_.resize(n_);
-    ranked_.resize(bodies);
-    rfx_.resize(n_);
-    rfy_.resize(n_);
-    rtorque_.resize(n_);
-    rcount_.resize(n_);
-    radius_ranked_.resize(bodies);
+    body_.resize(bodies);
+    sum_.resize(n_);
     reach_max_ =
         2.0 * (radius_.empty() ? 0.0 : *std::max_element(radius_.begin(), radius_.end())) + margin_;
     set_threads(threads);
@@ -355,13 +352,15 @@ class ContactForceField {
     const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
     if (threads_ == 1) {
-      load_poses(x, 0, n_, true);
-      pairs_in_blocks<false>(shapes, 0, blocks, 0, 0);
+      load_poses(shapes, x, 0, n_, true);
+      pairs_in_blocks<false>(0, blocks, 0, 0);
     } else {
-      auto load = [&](int t) { load_poses(x, range_begin(n_, t), range_begin(n_, t + 1), t == 0); };
+      auto load = [&](int t) {
+        load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
+      };
       pool().run(load);
       auto pairs = [&](int t) {
-        pairs_in_blocks<true>(shapes, chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
+        pairs_in_blocks<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
       pool().run(pairs);
       apply_deferred();
@@ -381,10 +380,11 @@ class ContactForceField {
     parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
       for (std::int32_t a = b; a < e; ++a) {
         const std::int32_t i = identity ? a : order[a];
-        fx_[i] = rfx_[a];
-        fy_[i] = rfy_[a];
-        torque_[i] = rtorque_[a];
-        contact_count_[i] = rcount_[a];
+        const RankedSum& sum = sum_[a];
+        fx_[i] = sum.fx;
+        fy_[i] = sum.fy;
+        torque_[i] = sum.torque;
+        contact_count_[i] = sum.count;
         per_particle(i);
       }
     });
@@ -408,12 +408,11 @@ class ContactForceField {
   /// Bytes held by the force field and its neighbour list (capacities), for memory reports.
   std::size_t memory_bytes() const {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-    return neighbours_.memory_bytes() + bytes(radius_) + bytes(radius_ranked_) + bytes(body_x_) +
-           bytes(body_y_) + bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) +
-           bytes(ranked_) + bytes(rfx_) + bytes(rfy_) + bytes(rtorque_) + bytes(rcount_) +
-           bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) +
-           bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) +
-           batch_scratch_.size() * BatchScratch::bytes();
+    return neighbours_.memory_bytes() + bytes(radius_) + bytes(body_x_) + bytes(body_y_) +
+           bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
+           bytes(sum_) + bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) +
+           bytes(defer_pairs_) + bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) +
+           bytes(visit_poses_) + batch_scratch_.size() * BatchScratch::bytes();
   }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x: its stored pose (axis made once,
@@ -499,9 +498,6 @@ class ContactForceField {
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
     if constexpr (batched_pairs) batch_scratch_.resize(static_cast<std::size_t>(threads_));
-    const auto& order = neighbours_.order();
-    for (std::int32_t a = 0; a < n_; ++a) radius_ranked_[a] = radius_[order.empty() ? a : order[a]];
-    for (std::int32_t w = n_; w < n_ + n_bottom_ + n_top_; ++w) radius_ranked_[w] = radius_[w];
     const auto& slots = neighbours_.slots();
     const std::size_t P = slots.size();
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
@@ -536,21 +532,26 @@ class ContactForceField {
     defer_buffer_.resize(defer_pairs_.size());
   }
 
-  /// Ranked poses of flowing particles [a0, a1) (and of the walls), zeroed ranked sums.
-  void load_poses(const state_type& x, std::int32_t a0, std::int32_t a1, bool walls) {
+  /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
+  /// pose and radius), zeroed ranked sums.
+  void load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
+                  std::int32_t a1, bool walls) {
     const auto& order = neighbours_.order();
     const bool identity = order.empty();
     for (std::int32_t a = a0; a < a1; ++a) {
       const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
-      ranked_[a] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-      rfx_[a] = 0.0;
-      rfy_[a] = 0.0;
-      rtorque_[a] = 0.0;
-      rcount_[a] = 0;
+      RankedBody& body = body_[a];
+      body.set_pose(make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]));
+      body.radius = radius_[i];
+      body.shape = shapes[i];
+      sum_[a] = RankedSum{};
     }
     if constexpr (has_walls) {
       if (!walls) return;
-      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) ranked_[n_ + w] = wall_pose(x, w);
+      for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
+        body_[n_ + w].set_pose(wall_pose(x, w));
+        body_[n_ + w].radius = radius_[n_ + w];
+      }
     }
   }
 
@@ -566,18 +567,17 @@ class ContactForceField {
   /// bounding circles are apart.
   template <bool Deferring>
   [[gnu::always_inline]] bool pair_in_reach(std::size_t p, std::int32_t& d, PairStart& c) {
-    const Pose* poses = ranked_.data();
-    const double* radius = radius_ranked_.data();
     c.slot = neighbours_.slots()[p];
-    const Pose& pose_a = poses[c.slot.a];
-    const Pose& image_b = poses[c.slot.b];
+    const RankedBody& body_a = body_[c.slot.a];
+    const RankedBody& body_b = body_[c.slot.b];
+    const Vec2& centre_a = body_a.centre();
+    const Vec2& centre_b = body_b.centre();
     const double L = boundary_.length();
-    c.shift = neighbours_.shifts_cached()
-                  ? c.slot.shift
-                  : L * nearest_integer((image_b.centre.x() - pose_a.centre.x()) / L);
-    c.dx = (image_b.centre.x() - c.shift) - pose_a.centre.x();
-    c.dy = image_b.centre.y() - pose_a.centre.y();
-    const double reach = radius[c.slot.a] + radius[c.slot.b];
+    c.shift = neighbours_.shifts_cached() ? c.slot.shift
+                                          : L * nearest_integer((centre_b.x() - centre_a.x()) / L);
+    c.dx = (centre_b.x() - c.shift) - centre_a.x();
+    c.dy = centre_b.y() - centre_a.y();
+    const double reach = body_a.radius + body_b.radius;
     c.mask = Deferring ? defer_mask_[p] : 0;
     c.out = (Deferring && c.mask) ? &defer_buffer_[static_cast<std::size_t>(d++)] : nullptr;
     if (Deferring && c.out) *c.out = Deferred{};
@@ -587,7 +587,7 @@ class ContactForceField {
 
   /// The image of body b nearest to a, built in registers (no partial store).
   [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
-    const Pose& image_b = ranked_[c.slot.b];
+    const Pose image_b = body_[c.slot.b].pose();
     Pose pose_b;
     pose_b.centre = Vec2{image_b.centre.x() - c.shift, image_b.centre.y()};
     pose_b.theta = image_b.theta;
@@ -597,17 +597,15 @@ class ContactForceField {
 
   /// True when the separation certificate proves pair p apart along its last normal (exact;
   /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver.
-  [[gnu::always_inline]] bool certified_apart(const std::vector<Shape>& shapes,
-                                              const NeighbourPair& pair, const PairStart& c,
+  [[gnu::always_inline]] bool certified_apart(const NeighbourPair& pair, const PairStart& c,
                                               const Pose& pose_b) const {
     if constexpr (separation::worthwhile<Shape, Shape> ||
                   separation::worthwhile<Shape, wall_shape_type>) {
-      const Pose& pose_a = ranked_[c.slot.a];
-      return c.slot.b >= n_
-                 ? separation::certified_apart(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_],
-                                               pose_b, pair.warm)
-                 : separation::certified_apart(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
-                                               pair.warm);
+      const RankedBody& a = body_[c.slot.a];
+      return c.slot.b >= n_ ? separation::certified_apart(
+                                  a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b, pair.warm)
+                            : separation::certified_apart(a.shape, a.pose(), body_[c.slot.b].shape,
+                                                          pose_b, pair.warm);
     } else {
       return false;
     }
@@ -620,7 +618,7 @@ class ContactForceField {
     const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
     double ta = 0.0, tb = 0.0;
     if constexpr (contact_torques) {
-      ta = cross(g.contact_point - ranked_[c.slot.a].centre, f);
+      ta = cross(g.contact_point - body_[c.slot.a].centre(), f);
       tb = cross(g.contact_point - centre_b, f);
     }
     add_contact(s, c.slot, c.mask, c.out, delta, f, ta, tb);
@@ -629,17 +627,15 @@ class ContactForceField {
   /// The pair loop over blocks [k0, k1) on thread t. Deferring: contributions flagged in
   /// defer_mask_ go to defer_buffer_ from index d, in pair order.
   template <bool Deferring>
-  void pairs_in_blocks(const std::vector<Shape>& shapes, std::int32_t k0, std::int32_t k1,
-                       std::int32_t d, int t) {
+  void pairs_in_blocks(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
     const std::size_t P = pairs.size();
-    const double* radius = radius_ranked_.data();
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
       const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
       const std::size_t p1 = std::min(P, p0 + block_pairs);
       if constexpr (batched_pairs) {
-        batched_block<Deferring>(shapes, p0, p1, d, batch_scratch_[static_cast<std::size_t>(t)], s);
+        batched_block<Deferring>(p0, p1, d, batch_scratch_[static_cast<std::size_t>(t)], s);
         block_stats_[static_cast<std::size_t>(k)] = s;
         continue;
       }
@@ -652,7 +648,7 @@ class ContactForceField {
           // warm start is read only for concentric discs, which take the general path below).
           const double dist = std::sqrt(c.d2);
           if (dist > 0.0) {
-            const double delta = -((dist - radius[c.slot.a]) - radius[c.slot.b]);
+            const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
             const Vec2 f = law_.force(delta) * Vec2{c.dx / dist, c.dy / dist};  // force on j
             add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
             continue;
@@ -660,13 +656,13 @@ class ContactForceField {
         }
         const Pose pose_b = image_pose(c);
         NeighbourPair& pair = pairs[p];
-        if (certified_apart(shapes, pair, c, pose_b)) continue;
-        const Pose& pose_a = ranked_[c.slot.a];
+        if (certified_apart(pair, c, pose_b)) continue;
+        const RankedBody& a = body_[c.slot.a];
         ContactGeometry g;
         if (!(c.slot.b >= n_
-                  ? contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_],
-                                           pose_b, &pair.warm, g)
-                  : contact_if_overlapping(shapes[pair.i], pose_a, shapes[pair.j], pose_b,
+                  ? contact_if_overlapping(a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
+                                           &pair.warm, g)
+                  : contact_if_overlapping(a.shape, a.pose(), body_[c.slot.b].shape, pose_b,
                                            &pair.warm, g)))
           continue;
         add_geometry(s, c, pose_b.centre, g);
@@ -704,8 +700,8 @@ class ContactForceField {
   /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
   /// another shape) by the scalar call, then every overlapping candidate added in pair order.
   template <bool Deferring>
-  void batched_block(const std::vector<Shape>& shapes, std::size_t p0, std::size_t p1,
-                     std::int32_t& d, BatchScratch& b, BlockStats& s) {
+  void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, BatchScratch& b,
+                     BlockStats& s) {
     auto& pairs = neighbours_.pairs();
     std::size_t nc = 0, nj = 0, ns = 0;
     for (std::size_t p = p0; p < p1; ++p) {
@@ -713,20 +709,20 @@ class ContactForceField {
       if (!pair_in_reach<Deferring>(p, d, c)) continue;
       const Pose pose_b = image_pose(c);
       NeighbourPair& pair = pairs[p];
-      if (certified_apart(shapes, pair, c, pose_b)) continue;
-      const Pose& pose_a = ranked_[c.slot.a];
+      if (certified_apart(pair, c, pose_b)) continue;
+      const RankedBody& a = body_[c.slot.a];
       auto& cand = b.candidates[nc++];
       cand.start = c;
       cand.centre_b = pose_b.centre;
       if (c.slot.b < n_) {
-        b.jobs[nj] = {&shapes[pair.i], &pose_a, &shapes[pair.j], pose_b, &pair.warm};
+        b.jobs[nj] = {&a.shape, &a.pose(), &body_[c.slot.b].shape, pose_b, &pair.warm};
         cand.result = static_cast<std::int32_t>(nj++);
       } else if constexpr (batched_walls) {
-        b.jobs[nj] = {&shapes[pair.i], &pose_a, &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
+        b.jobs[nj] = {&a.shape, &a.pose(), &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
         cand.result = static_cast<std::int32_t>(nj++);
       } else {
         b.scalar_overlapping[ns] =
-            contact_if_overlapping(shapes[pair.i], pose_a, wall_shapes_[c.slot.b - n_], pose_b,
+            contact_if_overlapping(a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
                                    &pair.warm, b.scalar_geometry[ns]);
         cand.result = -1 - static_cast<std::int32_t>(ns++);
       }
@@ -752,17 +748,19 @@ class ContactForceField {
     s.overlap_max = std::max(s.overlap_max, delta);
     if (out) *out = Deferred{f.x(), f.y(), ta, tb, true};
     if (!(mask & 1)) {
-      rfx_[slot.a] -= f.x();
-      rfy_[slot.a] -= f.y();
-      if constexpr (contact_torques) rtorque_[slot.a] -= ta;
-      ++rcount_[slot.a];
+      RankedSum& sa = sum_[slot.a];
+      sa.fx -= f.x();
+      sa.fy -= f.y();
+      if constexpr (contact_torques) sa.torque -= ta;
+      ++sa.count;
     }
     if (slot.b < n_) {
       if (!(mask & 2)) {
-        rfx_[slot.b] += f.x();
-        rfy_[slot.b] += f.y();
-        if constexpr (contact_torques) rtorque_[slot.b] += tb;
-        ++rcount_[slot.b];
+        RankedSum& sb = sum_[slot.b];
+        sb.fx += f.x();
+        sb.fy += f.y();
+        if constexpr (contact_torques) sb.torque += tb;
+        ++sb.count;
       }
       ++s.contacts_flowing;
     } else {
@@ -787,16 +785,18 @@ class ContactForceField {
       const PairSlot& s = slots[p];
       const std::uint8_t mask = defer_mask_[static_cast<std::size_t>(p)];
       if (mask & 1) {
-        rfx_[s.a] -= c.fx;
-        rfy_[s.a] -= c.fy;
-        if constexpr (contact_torques) rtorque_[s.a] -= c.torque_a;
-        ++rcount_[s.a];
+        RankedSum& sa = sum_[s.a];
+        sa.fx -= c.fx;
+        sa.fy -= c.fy;
+        if constexpr (contact_torques) sa.torque -= c.torque_a;
+        ++sa.count;
       }
       if (mask & 2) {
-        rfx_[s.b] += c.fx;
-        rfy_[s.b] += c.fy;
-        if constexpr (contact_torques) rtorque_[s.b] += c.torque_b;
-        ++rcount_[s.b];
+        RankedSum& sb = sum_[s.b];
+        sb.fx += c.fx;
+        sb.fy += c.fy;
+        if constexpr (contact_torques) sb.torque += c.torque_b;
+        ++sb.count;
       }
     }
   }
@@ -821,12 +821,45 @@ class ContactForceField {
   NeighbourList neighbours_;
   std::vector<double> radius_, body_x_, body_y_, fx_, fy_, torque_;
   std::vector<std::int32_t> contact_count_;
-  // Rank-ordered working arrays (flowing particles by rank, then the walls).
-  std::vector<Pose> ranked_, wall_base_;
+  // Rank-ordered working arrays (flowing particles by rank, then the walls): what the pair loop
+  // reads of a body in one record (for ellipses one cache line: pose 40 B, radius, shape 16 B)
+  // and what it adds to one in another, so that a pair touches two records per body, not a
+  // dozen arrays (at N >= 3000 the pair loop no longer fits in the core's cache and the arrays
+  // were each a stream of their own).
+  // Bodies without an orientation (discs among disc walls) keep only the centre of the pose
+  // (their geometry never reads the axis): 32 B per disc instead of 56.
+  struct OrientedBody {
+    Pose pose_;
+    double radius = 0.0;  // bounding radius
+    Shape shape{};        // default for a wall body (its shape is in wall_shapes_)
+    const Pose& pose() const { return pose_; }
+    const Vec2& centre() const { return pose_.centre; }
+    void set_pose(const Pose& p) { pose_ = p; }
+  };
+  struct CentredBody {
+    Vec2 centre_{0.0, 0.0};
+    double radius = 0.0;
+    Shape shape{};
+    Pose pose() const {
+      Pose p;
+      p.centre = centre_;
+      return p;
+    }
+    const Vec2& centre() const { return centre_; }
+    void set_pose(const Pose& p) { centre_ = p.centre; }
+  };
+  using RankedBody =
+      std::conditional_t<!Shape::has_orientation && !wall_shape_type::has_orientation, CentredBody,
+                         OrientedBody>;
+  struct RankedSum {
+    double fx = 0.0, fy = 0.0, torque = 0.0;
+    std::int32_t count = 0;
+  };
+  std::vector<RankedBody> body_;
+  std::vector<RankedSum> sum_;
+  std::vector<Pose> wall_base_;
   std::vector<Pose> visit_poses_;  // visit_pairs' poses by body (empty unless it is used)
   std::vector<wall_shape_type> wall_shapes_;
-  std::vector<double> radius_ranked_, rfx_, rfy_, rtorque_;
-  std::vector<std::int32_t> rcount_;
   // Blocks, chunks and deferred contributions.
   std::vector<BlockStats> block_stats_;
   std::vector<std::int32_t> chunk_block_, defer_begin_, first_chunk_, defer_pairs_;
