@@ -162,8 +162,8 @@ class StokesDrag {
     const Vec2 n = perp(e);
     const double dm = k.mobility_a - k.mobility_b;
     return {dm * (F.dot(e) * n + F.dot(n) * e), fluid_angular_velocity(gammadot) *
-                                                    (k.zeta_Mb - k.zeta_Ma) * 2.0 * e.x() * e.y() /
-                                                    k.zeta_Mr};
+                                                    (k.zeta_Mb - k.zeta_Ma) * 2.0 * e.x() * e.y() *
+                                                    k.mobility_r};
   }
 
  private:

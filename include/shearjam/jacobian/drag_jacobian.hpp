@@ -41,13 +41,13 @@ inline DragTerms stokes_drag_terms(const StokesDrag::particle_constants& k, doub
   d.D(2, 2) = k.zeta_Mr;
   d.dD_dtheta.topLeftCorner<2, 2>() =
       (k.zeta_a - k.zeta_b) * (u * e.transpose() + e * u.transpose());
-  const double jeffery_per_rate =
-      -0.5 * (k.zeta_Ma * e.x() * e.x() + k.zeta_Mb * e.y() * e.y()) / k.zeta_Mr;
-  d.w << gammadot * y, 0.0, gammadot * jeffery_per_rate;
+  // The Jeffery rate and its theta derivative are the drag policy's own (the right-hand side's
+  // formulas); omega_J is linear in gammadot, so its gammadot derivative is the rate at 1.
+  d.w << gammadot * y, 0.0, StokesDrag::jeffery_rate(k, e, gammadot);
   d.dw_dy << gammadot, 0.0, 0.0;
   d.dw_dtheta << 0.0, 0.0,
-      -0.5 * gammadot * (k.zeta_Mb - k.zeta_Ma) * 2.0 * e.x() * e.y() / k.zeta_Mr;
-  d.dw_dgammadot << y, 0.0, jeffery_per_rate;
+      StokesDrag::mobility_theta_derivative(k, Vec2{0.0, 0.0}, e, gammadot).omega;
+  d.dw_dgammadot << y, 0.0, StokesDrag::jeffery_rate(k, e, 1.0);
   return d;
 }
 
