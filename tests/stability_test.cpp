@@ -570,5 +570,33 @@ TEST(NumericalError, ANaNInTheStateIsReportedWithItsParticleAndTime) {
   }
 }
 
+TEST(NumericalError, ANaNReachingTheRightHandSideIsReportedBeforeAnyGeometryWhateverTheThreads) {
+  // The right-hand side checks the state as the force host loads the poses (no pass of its own):
+  // a NaN put straight into an evaluation is named with its particle, quantity and time, for one
+  // thread and for two (the check then runs in two chunks).
+  for (int threads : {1, 2}) {
+    auto sim = walled_scene<Ellipse, Ellipse, Euler>(20, 3.0, 0.4, 6, rate(0.1), {.dt = 1e-3});
+    sim.system().set_threads(threads, 1);
+    sim.advance_to(0.05);
+    for (std::size_t entry : {3 * 13 + 0, 3 * 4 + 1, 3 * 19 + 2}) {
+      state_type x = sim.state(), dxdt;
+      x[entry] = std::numeric_limits<double>::quiet_NaN();
+      try {
+        sim.system().evaluate(x, dxdt, 0.125);
+        ADD_FAILURE() << "no NumericalError for entry " << entry << ", threads " << threads;
+      } catch (const NumericalError& e) {
+        EXPECT_EQ(e.particle(), static_cast<long>(entry / 3)) << threads;
+        EXPECT_EQ(e.time(), 0.125);
+        static constexpr const char* names[3] = {"x", "y", "theta"};
+        EXPECT_EQ(e.quantity(), names[entry % 3]) << threads;
+      }
+    }
+    // The top wall's entries too.
+    state_type x = sim.state(), dxdt;
+    x[x.size() - 1] = std::numeric_limits<double>::infinity();
+    EXPECT_THROW(sim.system().evaluate(x, dxdt, 0.125), NumericalError);
+  }
+}
+
 }  // namespace
 }  // namespace shearjam

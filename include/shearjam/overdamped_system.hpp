@@ -119,7 +119,6 @@ class OverdampedSystem {
 
   /// dx/dt at state x and time t.
   void evaluate(const state_type& x, state_type& dxdt, double t) {
-    check_state(x, t);  // a NaN must not reach the geometry: report it here, where it appears
     dxdt.resize(x.size());
     EvaluationRecord rec;
     rec.time = t;
@@ -149,7 +148,10 @@ class OverdampedSystem {
       if (!std::isfinite(v.velocity.x() + v.velocity.y() + v.omega))
         any_bad.store(1, std::memory_order_relaxed);
     };
-    forces_.compute(particles_.shape, x, rec, closure, velocity);
+    // A NaN must not reach the geometry: the force host checks the state as it loads the poses
+    // and, before any pair, calls this, which names the first bad entry and throws.
+    auto bad_state = [&] { check_state_finite(x, static_cast<std::size_t>(n_), x.size(), t); };
+    forces_.compute(particles_.shape, x, rec, closure, velocity, bad_state);
     rec.shear_rate = gammadot;
     if constexpr (has_walls) {
       dxdt[3 * n_] = gammadot * x[3 * n_ + 1];

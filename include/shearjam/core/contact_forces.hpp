@@ -340,25 +340,35 @@ class ContactForceField {
   /// Contact forces, torques and counts at state x; wall totals and statistics into rec.
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec) {
     compute(
-        shapes, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {});
+        shapes, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {}, [] {});
   }
   /// The same, then on_record(rec) once (serially), then per_particle(i) for every flowing
   /// particle i once its fx()[i], fy()[i], torque()[i] and contact_counts()[i] are final, in
   /// parallel over particles (per_particle must only write data of particle i).
-  template <class OnRecord, class PerParticle>
+  /// on_bad_state() is called, serially and before any geometry, when a coordinate of a flowing
+  /// particle or of the top wall is not finite (the check rides on the loading of the poses, so
+  /// the host need not pass over the state once more); it is expected to throw. Whether it is
+  /// called does not depend on the threads.
+  template <class OnRecord, class PerParticle, class OnBadState>
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec,
-               OnRecord&& on_record, PerParticle&& per_particle) {
+               OnRecord&& on_record, PerParticle&& per_particle, OnBadState&& on_bad_state) {
     prepare();
     const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
+    // v * 0 is 0 for a finite v and NaN otherwise (so is a sum of such products).
+    double walls = 0.0;
+    for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) walls += x[k] * 0.0;
     if (threads_ == 1) {
-      load_poses(shapes, x, 0, n_, true);
+      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && walls == 0.0)) on_bad_state();
       pairs_in_blocks<false>(0, blocks, 0, 0);
     } else {
+      double bad[max_threads] = {};
       auto load = [&](int t) {
-        load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
+        bad[t] = load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
       };
       pool().run(load);
+      for (int t = 0; t < threads_; ++t) walls += bad[t];
+      if (!(walls == 0.0)) on_bad_state();
       auto pairs = [&](int t) {
         pairs_in_blocks<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
@@ -533,26 +543,31 @@ class ContactForceField {
   }
 
   /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
-  /// pose and radius), zeroed ranked sums.
-  void load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
-                  std::int32_t a1, bool walls) {
+  /// pose and radius), zeroed ranked sums. Returns 0 when their coordinates are finite, NaN
+  /// otherwise (the sum of every coordinate times 0).
+  double load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
+                    std::int32_t a1, bool walls) {
     const auto& order = neighbours_.order();
     const bool identity = order.empty();
+    double finite = 0.0;
     for (std::int32_t a = a0; a < a1; ++a) {
       const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
       RankedBody& body = body_[a];
-      body.set_pose(make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]));
+      const double xi = x[3 * i], yi = x[3 * i + 1], ti = x[3 * i + 2];
+      finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
+      body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius_[i];
       body.shape = shapes[i];
       sum_[a] = RankedSum{};
     }
     if constexpr (has_walls) {
-      if (!walls) return;
+      if (!walls) return finite;
       for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
         body_[n_ + w].set_pose(wall_pose(x, w));
         body_[n_ + w].radius = radius_[n_ + w];
       }
     }
+    return finite;
   }
 
   /// What the pair loop knows of pair p once its bounding circles overlap.
