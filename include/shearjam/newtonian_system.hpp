@@ -398,10 +398,14 @@ class NewtonianSystem {
   }
 
   void begin_evaluation(const state_type& x, double t, EvaluationRecord& rec) {
-    check_state(x, t);  // a NaN must not reach the geometry: report it where it appears
     rec.time = t;
     rec.evaluations = record_.evaluations + 1;
-    forces_.compute(particles_.shape, x, rec);
+    // A NaN must not reach the geometry: the force host checks the state (positions as it loads
+    // the poses, the velocities after them) and, before any pair, calls check_state, which names
+    // the first bad entry and throws.
+    forces_.compute(
+        particles_.shape, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {},
+        [&] { check_state(x, t); });
     fx_.resize(n_);
     fy_.resize(n_);
     tq_.resize(n_);

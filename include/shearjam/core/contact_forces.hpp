@@ -337,7 +337,8 @@ class ContactForceField {
     }
   }
 
-  /// Contact forces, torques and counts at state x; wall totals and statistics into rec.
+  /// Contact forces, torques and counts at state x; wall totals and statistics into rec. No
+  /// finiteness check (the overload below takes one).
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec) {
     compute(
         shapes, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {}, [] {});
@@ -346,7 +347,8 @@ class ContactForceField {
   /// particle i once its fx()[i], fy()[i], torque()[i] and contact_counts()[i] are final, in
   /// parallel over particles (per_particle must only write data of particle i).
   /// on_bad_state() is called, serially and before any geometry, when a coordinate of a flowing
-  /// particle or of the top wall is not finite (the check rides on the loading of the poses, so
+  /// particle or any later entry of x (the top wall's; a Newtonian state's velocities) is not
+  /// finite (the check rides on the loading of the poses, so
   /// the host need not pass over the state once more); it is expected to throw. Whether it is
   /// called does not depend on the threads.
   template <class OnRecord, class PerParticle, class OnBadState>
@@ -356,10 +358,10 @@ class ContactForceField {
     const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
     // v * 0 is 0 for a finite v and NaN otherwise (so is a sum of such products).
-    double walls = 0.0;
-    for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) walls += x[k] * 0.0;
+    double rest = 0.0;  // the entries after the particles' coordinates
+    for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) rest += x[k] * 0.0;
     if (threads_ == 1) {
-      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && walls == 0.0)) on_bad_state();
+      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && rest == 0.0)) on_bad_state();
       pairs_in_blocks<false>(0, blocks, 0, 0);
     } else {
       double bad[max_threads] = {};
@@ -367,8 +369,8 @@ class ContactForceField {
         bad[t] = load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
       };
       pool().run(load);
-      for (int t = 0; t < threads_; ++t) walls += bad[t];
-      if (!(walls == 0.0)) on_bad_state();
+      for (int t = 0; t < threads_; ++t) rest += bad[t];
+      if (!(rest == 0.0)) on_bad_state();
       auto pairs = [&](int t) {
         pairs_in_blocks<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
@@ -602,7 +604,7 @@ class ContactForceField {
 
   /// The image of body b nearest to a, built in registers (no partial store).
   [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
-    const Pose image_b = body_[c.slot.b].pose();
+    const auto& image_b = body_[c.slot.b].pose();  // a reference, or a disc's centre-only pose
     Pose pose_b;
     pose_b.centre = Vec2{image_b.centre.x() - c.shift, image_b.centre.y()};
     pose_b.theta = image_b.theta;
@@ -837,10 +839,9 @@ class ContactForceField {
   std::vector<double> radius_, body_x_, body_y_, fx_, fy_, torque_;
   std::vector<std::int32_t> contact_count_;
   // Rank-ordered working arrays (flowing particles by rank, then the walls): what the pair loop
-  // reads of a body in one record (for ellipses one cache line: pose 40 B, radius, shape 16 B)
-  // and what it adds to one in another, so that a pair touches two records per body, not a
-  // dozen arrays (at N >= 3000 the pair loop no longer fits in the core's cache and the arrays
-  // were each a stream of their own).
+  // reads of a body in one record (for ellipses 64 B: pose 40 B, radius, shape 16 B) and what it
+  // adds to one in another, so that a pair touches two records per body, not six arrays
+  // (docs/performance.md, session 7: the disc scene 1.12-1.18x faster, ellipses unchanged).
   // Bodies without an orientation (discs among disc walls) keep only the centre of the pose
   // (their geometry never reads the axis): 32 B per disc instead of 56.
   struct OrientedBody {
