@@ -14,6 +14,7 @@
 #include <policies/integrator/parallel_algebra.hpp>
 #include <random>
 #include <thread>
+#include <utility>
 
 namespace {
 std::atomic<long> allocations{0};
@@ -157,6 +158,84 @@ TYPED_TEST(PairLoop, TheSumsMatchAPlainSerialLoopOfContactCallsOverThePairs) {
     else
       EXPECT_EQ(sys.contact_forces().torque()[i], 0.0) << i;
   }
+}
+
+// The host keeps per-particle data in the neighbour list's rank order (the sums, the mobility
+// constants) and copies the sums into user order only when they are asked for. These tests read
+// the results through the user's numbering, computed independently of the ranks.
+template <class T>
+class RankedData : public ::testing::Test {};
+TYPED_TEST_SUITE(RankedData, AllShapes);
+
+/// The state x with every flowing particle moved by half the box length along the flow: the
+/// same packing (the strip is periodic), other cells, so other ranks.
+template <class System>
+state_type shifted_half_a_box(const System& sys, state_type x) {
+  const double L = sys.boundary().length();
+  for (std::int32_t i = 0; i < sys.particle_count(); ++i) x[3 * i] += 0.5 * L;
+  return x;
+}
+
+TYPED_TEST(RankedData, EachVelocityIsItsOwnParticlesMobilityOfItsOwnForceAfterEveryRebuild) {
+  // Overdamped balance particle by particle, with the constants of the particle's own shape in
+  // the user's numbering: u_i = mobility(constants_i, F_i, T_i, e_i, u_f(y_i)), the same
+  // operations, so bit for bit; again after a rebuild that changed every rank.
+  using Sim = decltype(dense_scene<TypeParam>(Control::rate));
+  using Hydro = typename Sim::system_type::hydrodynamics_type;
+  auto sim = dense_scene<TypeParam>(Control::rate);
+  sim.advance_to(0.05);
+  auto sys = sim.system();
+  state_type x = sim.state();
+  for (int build = 0; build < 2; ++build) {
+    const std::vector<std::int32_t> order_before = sys.neighbours().order();
+    sys.force_rebuild(x);
+    if (build == 1) ASSERT_NE(sys.neighbours().order(), order_before) << "the ranks changed";
+    state_type dxdt(x.size());
+    sys.evaluate(x, dxdt, 0.0);
+    const double gammadot = sys.last_evaluation().shear_rate;
+    const auto& forces = sys.contact_forces();
+    const auto& hydro = sys.particles().hydro;
+    std::int32_t moving = 0;
+    for (std::int32_t i = 0; i < sys.particle_count(); ++i) {
+      const Vec2 u_f{gammadot * x[3 * i + 1], 0.0};
+      const BodyVelocity v = Hydro::template mobility<TypeParam>(
+          hydro[i], Vec2{forces.fx()[i], forces.fy()[i]}, forces.torque()[i], unit(x[3 * i + 2]),
+          u_f, gammadot);
+      EXPECT_TRUE(same_bits(dxdt[3 * i], v.velocity.x())) << "particle " << i;
+      EXPECT_TRUE(same_bits(dxdt[3 * i + 1], v.velocity.y())) << "particle " << i;
+      EXPECT_TRUE(same_bits(dxdt[3 * i + 2], v.omega)) << "particle " << i;
+      moving += forces.fx()[i] != 0.0;
+    }
+    ASSERT_GT(moving, sys.particle_count() / 2) << "most particles feel a contact force";
+    x = shifted_half_a_box(sys, x);
+  }
+}
+
+TYPED_TEST(RankedData, TheForcesReadAfterTheRanksChangedAreThoseOfTheLastEvaluation) {
+  // Evaluate, then rebuild the list at another state before anyone reads the forces: they are
+  // still the evaluation's, in the user's numbering (equal to a copy that read them at once).
+  auto sim = dense_scene<TypeParam>(Control::rate);
+  sim.advance_to(0.05);
+  auto sys = sim.system();
+  const state_type& x = sim.state();
+  sys.force_rebuild(x);
+  state_type dxdt(x.size());
+  sys.evaluate(x, dxdt, 0.0);
+  auto copy = sys;
+  const std::vector<double> fx = copy.contact_forces().fx(), fy = copy.contact_forces().fy(),
+                            torque = copy.contact_forces().torque();
+  const std::vector<std::int32_t> counts = copy.contact_counts();
+  // (std::as_const: the mutable access to the list copies the sums out by itself.)
+  const std::vector<std::int32_t> order_before = std::as_const(sys).neighbours().order();
+  sys.force_rebuild(shifted_half_a_box(sys, x));
+  ASSERT_NE(std::as_const(sys).neighbours().order(), order_before) << "the ranks changed";
+  EXPECT_EQ(sys.contact_forces().fx(), fx);
+  EXPECT_EQ(sys.contact_forces().fy(), fy);
+  EXPECT_EQ(sys.contact_forces().torque(), torque);
+  EXPECT_EQ(sys.contact_counts(), counts);
+  std::int32_t touching = 0;
+  for (std::int32_t c : counts) touching += c > 0;
+  EXPECT_GT(touching, sys.particle_count() / 2);
 }
 
 TEST(ParallelAlgebra, TheSplitStateUpdateEqualsOdeintsRangeAlgebraBitForBit) {

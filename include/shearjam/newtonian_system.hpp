@@ -404,7 +404,7 @@ class NewtonianSystem {
     // the poses, the velocities after them) and, before any pair, calls check_state, which names
     // the first bad entry and throws.
     forces_.compute(
-        particles_.shape, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {},
+        particles_.shape, x, rec, [](const EvaluationRecord&) {}, NoParticleCallback{},
         [&] { check_state(x, t); });
     fx_.resize(n_);
     fy_.resize(n_);

@@ -28,6 +28,7 @@
 #include <shearjam/jacobian/drag_jacobian.hpp>
 #include <shearjam/jacobian/wall_coupling.hpp>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace shearjam {
@@ -44,6 +45,8 @@ class OverdampedSystem {
   using boundary_type = Boundary;
   using wall_shape_type = typename Boundary::wall_shape;
   using particles_type = Particles<Shape, Hydro>;
+  /// What a velocity needs of a particle's hydrodynamics constants (MobilityConstants).
+  using mobility_constants = typename MobilityConstants<Hydro, Shape>::type;
   static constexpr bool has_walls = Boundary::has_walls;
   static constexpr bool contact_torques = Shape::has_orientation;
 
@@ -139,9 +142,9 @@ class OverdampedSystem {
     // Velocities, particle by particle as soon as its force is summed (in parallel).
     std::uint8_t bad = 0;  // any non-finite velocity (set by any thread; only ever to 1)
     std::atomic_ref<std::uint8_t> any_bad(bad);
-    auto velocity = [&](std::int32_t i) {
-      const double yi = x[3 * i + 1];
-      const BodyVelocity v = velocity_of(i, x[3 * i + 2], yi, gammadot);
+    rank_mobilities();
+    auto velocity = [&](std::int32_t i, const ParticleForces& f) {
+      const BodyVelocity v = velocity_of(ranked_mobility_[f.rank], f, gammadot);
       dxdt[3 * i] = v.velocity.x();
       dxdt[3 * i + 1] = v.velocity.y();
       dxdt[3 * i + 2] = v.omega;
@@ -197,6 +200,7 @@ class OverdampedSystem {
     const auto& b = stiffness_scratch_;
     return forces_.memory_bytes() + particles_.shape.capacity() * sizeof(Shape) +
            particles_.hydro.capacity() * sizeof(typename Hydro::particle_constants) +
+           ranked_mobility_.capacity() * sizeof(mobility_constants) +
            b.pairs.capacity() * sizeof(b.pairs[0]) + b.jobs.capacity() * sizeof(b.jobs[0]) +
            b.warm.capacity() * sizeof(WarmStart) + b.geometry.capacity() * sizeof(ContactGeometry) +
            b.scalar.capacity() * sizeof(b.scalar[0]);
@@ -291,7 +295,7 @@ class OverdampedSystem {
   const params& parameters() const { return prm_; }
   const Driving& driving() const { return driving_; }
   void set_driving(const Driving& d) { driving_ = d; }
-  const NeighbourList& neighbours() const { return forces_.neighbours(); }
+  const NeighbourList& neighbours() const { return std::as_const(forces_).neighbours(); }
   NeighbourList& neighbours() { return forces_.neighbours(); }
   const ContactForceField<Shape, Law, Boundary>& contact_forces() const { return forces_; }
   Pose wall_pose(const state_type& x, std::int32_t w) const { return forces_.wall_pose(x, w); }
@@ -355,21 +359,33 @@ class OverdampedSystem {
   };
   StiffnessScratch stiffness_scratch_;  // contact_stiffness' work arrays (ellipse particles)
 
-  /// Force and torque balance of particle i; a disc variant skips its orientation entirely.
-  BodyVelocity velocity_of(std::int32_t i, double theta, double y, double gammadot) const {
-    const Vec2 force{forces_.fx()[i], forces_.fy()[i]};
-    const double torque = forces_.torque()[i];
-    const Vec2 u_f{gammadot * y, 0.0};
+  /// Force and torque balance of a particle with mobility constants k, its contact forces f (its
+  /// centre and axis among them) at shear rate gammadot; a disc variant skips its orientation
+  /// entirely.
+  static BodyVelocity velocity_of(const mobility_constants& k, const ParticleForces& f,
+                                  double gammadot) {
+    const Vec2 u_f{gammadot * f.centre.y(), 0.0};
     if constexpr (!Shape::has_orientation && requires {
-                    Hydro::template mobility<Shape>(particles_.hydro[i], force, 0.0, u_f, u_f,
-                                                    gammadot);
+                    Hydro::template mobility<Shape>(k, f.force, 0.0, u_f, u_f, gammadot);
                   }) {
-      (void)theta;
-      return Hydro::template mobility<Shape>(particles_.hydro[i], force, torque, Vec2{1.0, 0.0},
-                                             u_f, gammadot);
+      return Hydro::template mobility<Shape>(k, f.force, f.torque, Vec2{1.0, 0.0}, u_f, gammadot);
     } else {
-      return Hydro::mobility(particles_.hydro[i], force, torque, unit(theta), u_f, gammadot);
+      return Hydro::mobility(k, f.force, f.torque, f.axis, u_f, gammadot);
     }
+  }
+
+  /// ranked_mobility_ for the current neighbour list (remade when the list's ranks changed).
+  void rank_mobilities() {
+    const NeighbourList& list = std::as_const(forces_).neighbours();
+    if (ranked_generation_ == list.generation() &&
+        ranked_mobility_.size() == static_cast<std::size_t>(n_))
+      return;
+    ranked_generation_ = list.generation();
+    ranked_mobility_.resize(static_cast<std::size_t>(n_));
+    const auto& order = list.order();
+    for (std::int32_t a = 0; a < n_; ++a)
+      ranked_mobility_[a] =
+          MobilityConstants<Hydro, Shape>::of(particles_.hydro[order.empty() ? a : order[a]]);
   }
 
   /// Throws NumericalError at the first non-finite entry of x. The pass that finds none is
@@ -403,6 +419,10 @@ class OverdampedSystem {
   }
 
   particles_type particles_;
+  // What the velocities need of particles_.hydro (16 B per disc with StokesDrag), in the neighbour
+  // list's rank order: the per-particle pass reads it as it walks the ranked sums.
+  std::vector<mobility_constants> ranked_mobility_;
+  long ranked_generation_ = -1;  // the list generation ranked_mobility_ was made for
   mutable ContactForceField<Shape, Law, Boundary> forces_;  // mutable: its thread pool
   Hydro hydro_;
   params prm_;

@@ -8,6 +8,9 @@
 //   needs_gap                       the host must compute surface gaps between neighbours
 //   is_velocity_dependent_pairwise  forces couple the velocities of neighbours (lubrication): the
 //                                   velocities are no longer explicit per particle
+// Optional: `mobility_constants<S>` and `mobility_constants_of<S>(k)`, the part of a particle's
+// constants that `mobility<S>` reads for shape S (MobilityConstants below picks them, or the
+// whole particle_constants for a policy without them).
 // Conventions: x along the flow, y across it, angles and angular velocities counter-clockwise
 // positive, imposed flow u_f = (gammadot y, 0).
 #pragma once
@@ -41,6 +44,22 @@ concept HydrodynamicsPolicy = requires(const H& h, const typename H::particle_co
   // overdamped mobility: force and torque balance on one particle with orientation
   // e = (cos theta, sin theta) in the local fluid velocity u_f at shear rate gammadot
   { H::mobility(k, force, torque, e, u_f, gammadot) } -> std::convertible_to<BodyVelocity>;
+};
+
+/// The per-particle constants a host keeps for the velocities of shape S: the policy's
+/// mobility_constants<S> where it declares them, its particle_constants otherwise.
+template <class H, class S>
+struct MobilityConstants {
+  using type = typename H::particle_constants;
+  static const type& of(const typename H::particle_constants& k) { return k; }
+};
+template <class H, class S>
+requires requires { typename H::template mobility_constants<S>; }
+struct MobilityConstants<H, S> {
+  using type = typename H::template mobility_constants<S>;
+  static type of(const typename H::particle_constants& k) {
+    return H::template mobility_constants_of<S>(k);
+  }
 };
 
 }  // namespace shearjam

@@ -28,11 +28,13 @@
 
 #include <Eigen/Core>
 #include <cassert>
+#include <concepts>
 #include <policies/hydro/drag_coefficients.hpp>
 #include <policies/hydro/hydrodynamics_concept.hpp>
 #include <policies/shape/shape_concept.hpp>
 #include <shearjam/core/vec.hpp>
 #include <string_view>
+#include <type_traits>
 
 namespace shearjam {
 
@@ -136,11 +138,33 @@ class StokesDrag {
             jeffery_rate(k, e, gammadot) + T * k.mobility_r};
   }
 
+  /// What mobility<S> reads of the constants of a shape without orientation: its two
+  /// mobilities, 16 B instead of the 64 B of particle_constants (the overdamped right-hand side
+  /// keeps a copy of these per particle and streams it once per evaluation).
+  struct isotropic_mobilities {
+    double mobility_a = 0.0;  // 1 / zeta_a (= 1 / zeta_b)
+    double mobility_r = 0.0;  // 1 / zeta_Mr
+  };
+  template <ShapePolicy S>
+  using mobility_constants =
+      std::conditional_t<S::has_orientation, particle_constants, isotropic_mobilities>;
+  template <ShapePolicy S>
+  static mobility_constants<S> mobility_constants_of(const particle_constants& k) {
+    if constexpr (S::has_orientation) {
+      return k;
+    } else {
+      return {k.mobility_a, k.mobility_r};
+    }
+  }
+
   /// The same with the shape known at compile time; a disc does no orientation work (its
   /// orientation argument is ignored) and turns at exactly -gammadot/2 + T / zeta_Mr.
   /// (Both multiply by the stored mobilities 1 / zeta: within half an ulp of the quotient.)
-  template <ShapePolicy S>
-  static BodyVelocity mobility(const particle_constants& k, const Vec2& F, double T, const Vec2& e,
+  /// k: particle_constants or mobility_constants<S> (the same values, the same operations).
+  template <ShapePolicy S, class Constants>
+  requires std::same_as<Constants, particle_constants> ||
+      std::same_as<Constants, mobility_constants<S>>
+  static BodyVelocity mobility(const Constants& k, const Vec2& F, double T, const Vec2& e,
                                const Vec2& u_f, double gammadot) {
     if constexpr (!S::has_orientation) {
       // Component by component: u_f is often built from two scalars just before, and a packed

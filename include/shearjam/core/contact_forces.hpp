@@ -150,6 +150,22 @@ struct EvaluationRecord {
   long evaluations = 0;
 };
 
+/// What ContactForceField::compute() hands its host for a flowing particle once its sums are
+/// final: everything the host needs to turn them into a velocity without reading the state again
+/// or computing the orientation's sincos a second time.
+struct ParticleForces {
+  Vec2 force{0.0, 0.0};  // sum of the contact forces on the particle
+  double torque = 0.0;   // sum of their torques about its centre (0 for shapes without orientation)
+  std::int32_t rank = 0;  // its rank in the neighbour list (the index of ranked per-particle data)
+  Vec2 centre{0.0, 0.0};  // its centre, as in the state
+  Vec2 axis{1.0, 0.0};    // unit(theta) of its orientation ((1, 0) for shapes without orientation)
+};
+
+/// compute()'s per-particle callback when the host needs none (the loop is then skipped).
+struct NoParticleCallback {
+  void operator()(std::int32_t, const ParticleForces&) const {}
+};
+
 template <ShapePolicy Shape, ContactLawPolicy Law, BoundaryPolicy Boundary>
 requires ContactPair<Shape, Shape> && ContactPair<Shape, typename Boundary::wall_shape>
 class ContactForceField {
@@ -293,6 +309,7 @@ class ContactForceField {
     return std::sqrt(d2);
   }
   void force_rebuild(const state_type& x) {
+    publish_sums();  // by the ranks they were summed in
     body_positions(x);
     // The partner search in one chunk per thread (the same list for any thread count).
     neighbours_.build(body_x_, body_y_, radius_, n_, boundary_.length(), skin_, margin_, threads_,
@@ -341,19 +358,23 @@ class ContactForceField {
   /// finiteness check (the overload below takes one).
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec) {
     compute(
-        shapes, x, rec, [](const EvaluationRecord&) {}, [](std::int32_t) {}, [] {});
+        shapes, x, rec, [](const EvaluationRecord&) {}, NoParticleCallback{}, [] {});
   }
-  /// The same, then on_record(rec) once (serially), then per_particle(i) for every flowing
-  /// particle i once its fx()[i], fy()[i], torque()[i] and contact_counts()[i] are final, in
-  /// parallel over particles (per_particle must only write data of particle i).
+  /// The same, then on_record(rec) once (serially), then per_particle(i, forces) for every
+  /// flowing particle i once its sums are final (ParticleForces), in parallel over particles in
+  /// rank order (per_particle must only write data of particle i).
   /// on_bad_state() is called, serially and before any geometry, when a coordinate of a flowing
   /// particle or any later entry of x (the top wall's; a Newtonian state's velocities) is not
-  /// finite (the check rides on the loading of the poses, so
-  /// the host need not pass over the state once more); it is expected to throw. Whether it is
-  /// called does not depend on the threads.
+  /// finite (the check rides on the loading of the poses, so the host need not pass over the
+  /// state once more); it is expected to throw. Whether it is called does not depend on the
+  /// threads.
+  /// The sums are copied into fx(), fy(), torque() and contact_counts() (user order) only when
+  /// one of those is first asked for after the evaluation: a step that does not look at them
+  /// does not pay for the copy.
   template <class OnRecord, class PerParticle, class OnBadState>
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec,
                OnRecord&& on_record, PerParticle&& per_particle, OnBadState&& on_bad_state) {
+    sums_pending_ = false;  // the ranked sums are about to be overwritten
     prepare();
     const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
@@ -387,32 +408,57 @@ class ContactForceField {
       rec.force_bottom += Vec2{s.bottom_x, s.bottom_y};
     }
     on_record(static_cast<const EvaluationRecord&>(rec));
-    const bool identity = neighbours_.order().empty();
-    const std::int32_t* order = neighbours_.order().data();
-    parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
-      for (std::int32_t a = b; a < e; ++a) {
-        const std::int32_t i = identity ? a : order[a];
-        const RankedSum& sum = sum_[a];
-        fx_[i] = sum.fx;
-        fy_[i] = sum.fy;
-        torque_[i] = sum.torque;
-        contact_count_[i] = sum.count;
-        per_particle(i);
-      }
-    });
+    if constexpr (!std::same_as<std::remove_cvref_t<PerParticle>, NoParticleCallback>) {
+      const bool identity = neighbours_.order().empty();
+      const std::int32_t* order = neighbours_.order().data();
+      parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
+        for (std::int32_t a = b; a < e; ++a) {
+          const RankedSum& sum = sum_[a];
+          const RankedBody& body = body_[a];
+          ParticleForces f;
+          f.force = Vec2{sum.fx, sum.fy};
+          if constexpr (contact_torques) f.torque = sum.torque;
+          f.rank = a;
+          f.centre = body.centre();
+          if constexpr (Shape::has_orientation) f.axis = body.pose().axis;
+          per_particle(identity ? a : order[a], static_cast<const ParticleForces&>(f));
+        }
+      });
+    }
+    sums_pending_ = true;
   }
 
   // ---- access ----------------------------------------------------------------------------------
-  const std::vector<double>& fx() const { return fx_; }
-  const std::vector<double>& fy() const { return fy_; }
-  const std::vector<double>& torque() const { return torque_; }
-  const std::vector<std::int32_t>& contact_counts() const { return contact_count_; }
+  /// Contact force, torque and count of each flowing particle (user order) at the last
+  /// evaluation that completed. The first call after an evaluation copies them out of the
+  /// ranked sums (serially; not to be called concurrently with another first call).
+  const std::vector<double>& fx() const {
+    publish_sums();
+    return fx_;
+  }
+  const std::vector<double>& fy() const {
+    publish_sums();
+    return fy_;
+  }
+  const std::vector<double>& torque() const {
+    publish_sums();
+    return torque_;
+  }
+  const std::vector<std::int32_t>& contact_counts() const {
+    publish_sums();
+    return contact_count_;
+  }
   const std::vector<double>& bounding_radii() const { return radius_; }
   const Boundary& boundary() const { return boundary_; }
   const Law& contact_law() const { return law_; }
   Law& contact_law() { return law_; }
   const NeighbourList& neighbours() const { return neighbours_; }
-  NeighbourList& neighbours() { return neighbours_; }
+  /// The list itself (a restore changes the ranks: the last evaluation's sums are copied out
+  /// first).
+  NeighbourList& neighbours() {
+    publish_sums();
+    return neighbours_;
+  }
   std::int32_t particle_count() const { return n_; }
   std::int32_t wall_count() const { return n_bottom_ + n_top_; }
   std::int32_t bottom_wall_count() const { return n_bottom_; }
@@ -457,6 +503,23 @@ class ContactForceField {
       p.centre = Vec2{x, y};
       p.theta = theta;
       return p;
+    }
+  }
+
+  /// Copies the last evaluation's ranked sums into the user-ordered fx_, fy_, torque_ (which
+  /// stays 0 without contact torques) and contact_count_, once.
+  void publish_sums() const {
+    if (!sums_pending_) return;
+    sums_pending_ = false;
+    const bool identity = neighbours_.order().empty();
+    const std::int32_t* order = neighbours_.order().data();
+    for (std::int32_t a = 0; a < n_; ++a) {
+      const std::int32_t i = identity ? a : order[a];
+      const RankedSum& sum = sum_[a];
+      fx_[i] = sum.fx;
+      fy_[i] = sum.fy;
+      if constexpr (contact_torques) torque_[i] = sum.torque;
+      contact_count_[i] = sum.count;
     }
   }
 
@@ -559,7 +622,7 @@ class ContactForceField {
       finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
       body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius_[i];
-      body.shape = shapes[i];
+      body.set_shape(shapes[i]);
       sum_[a] = RankedSum{};
     }
     if constexpr (has_walls) {
@@ -619,10 +682,11 @@ class ContactForceField {
     if constexpr (separation::worthwhile<Shape, Shape> ||
                   separation::worthwhile<Shape, wall_shape_type>) {
       const RankedBody& a = body_[c.slot.a];
-      return c.slot.b >= n_ ? separation::certified_apart(
-                                  a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b, pair.warm)
-                            : separation::certified_apart(a.shape, a.pose(), body_[c.slot.b].shape,
-                                                          pose_b, pair.warm);
+      return c.slot.b >= n_
+                 ? separation::certified_apart(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_],
+                                               pose_b, pair.warm)
+                 : separation::certified_apart(a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b,
+                                               pair.warm);
     } else {
       return false;
     }
@@ -677,9 +741,9 @@ class ContactForceField {
         const RankedBody& a = body_[c.slot.a];
         ContactGeometry g;
         if (!(c.slot.b >= n_
-                  ? contact_if_overlapping(a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
+                  ? contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
                                            &pair.warm, g)
-                  : contact_if_overlapping(a.shape, a.pose(), body_[c.slot.b].shape, pose_b,
+                  : contact_if_overlapping(a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b,
                                            &pair.warm, g)))
           continue;
         add_geometry(s, c, pose_b.centre, g);
@@ -732,14 +796,14 @@ class ContactForceField {
       cand.start = c;
       cand.centre_b = pose_b.centre;
       if (c.slot.b < n_) {
-        b.jobs[nj] = {&a.shape, &a.pose(), &body_[c.slot.b].shape, pose_b, &pair.warm};
+        b.jobs[nj] = {&a.shape(), &a.pose(), &body_[c.slot.b].shape(), pose_b, &pair.warm};
         cand.result = static_cast<std::int32_t>(nj++);
       } else if constexpr (batched_walls) {
-        b.jobs[nj] = {&a.shape, &a.pose(), &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
+        b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
         cand.result = static_cast<std::int32_t>(nj++);
       } else {
         b.scalar_overlapping[ns] =
-            contact_if_overlapping(a.shape, a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
+            contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
                                    &pair.warm, b.scalar_geometry[ns]);
         cand.result = -1 - static_cast<std::int32_t>(ns++);
       }
@@ -836,41 +900,53 @@ class ContactForceField {
   double reach_max_ = 0.0;  // the largest pair reach r_i + r_j + margin
   std::int32_t n_ = 0, n_bottom_ = 0, n_top_ = 0;
   NeighbourList neighbours_;
-  std::vector<double> radius_, body_x_, body_y_, fx_, fy_, torque_;
-  std::vector<std::int32_t> contact_count_;
+  std::vector<double> radius_, body_x_, body_y_;
+  // The user-ordered copies of the sums (publish_sums) and whether they lag the last evaluation.
+  mutable std::vector<double> fx_, fy_, torque_;
+  mutable std::vector<std::int32_t> contact_count_;
+  mutable bool sums_pending_ = false;
   // Rank-ordered working arrays (flowing particles by rank, then the walls): what the pair loop
   // reads of a body in one record (for ellipses 64 B: pose 40 B, radius, shape 16 B) and what it
   // adds to one in another, so that a pair touches two records per body, not six arrays
   // (docs/performance.md, session 7: the disc scene 1.12-1.18x faster, ellipses unchanged).
-  // Bodies without an orientation (discs among disc walls) keep only the centre of the pose
-  // (their geometry never reads the axis): 32 B per disc instead of 56.
+  // Discs among disc walls keep only the centre and the radius (24 B): their geometry never
+  // reads an axis, and a disc's shape is its radius (Disc(2 r) gives back the diameter exactly,
+  // halving and doubling being exact), so the shapes are not copied either.
   struct OrientedBody {
     Pose pose_;
     double radius = 0.0;  // bounding radius
-    Shape shape{};        // default for a wall body (its shape is in wall_shapes_)
+    Shape shape_{};       // default for a wall body (its shape is in wall_shapes_)
     const Pose& pose() const { return pose_; }
     const Vec2& centre() const { return pose_.centre; }
+    const Shape& shape() const { return shape_; }
     void set_pose(const Pose& p) { pose_ = p; }
+    void set_shape(const Shape& s) { shape_ = s; }
   };
-  struct CentredBody {
+  struct DiscBody {
     Vec2 centre_{0.0, 0.0};
-    double radius = 0.0;
-    Shape shape{};
+    double radius = 0.0;  // the disc's radius
     Pose pose() const {
       Pose p;
       p.centre = centre_;
       return p;
     }
     const Vec2& centre() const { return centre_; }
+    Disc shape() const { return Disc(2.0 * radius); }
     void set_pose(const Pose& p) { centre_ = p.centre; }
+    void set_shape(const Disc&) {}
   };
-  using RankedBody =
-      std::conditional_t<!Shape::has_orientation && !wall_shape_type::has_orientation, CentredBody,
-                         OrientedBody>;
-  struct RankedSum {
+  using RankedBody = std::conditional_t<disc_pairs, DiscBody, OrientedBody>;
+  // What the pair loop adds to a body: force, contact count and, where contacts exert torques,
+  // the torque (24 B for discs, 32 B otherwise).
+  struct ForceSum {
+    double fx = 0.0, fy = 0.0;
+    std::int32_t count = 0;
+  };
+  struct ForceTorqueSum {
     double fx = 0.0, fy = 0.0, torque = 0.0;
     std::int32_t count = 0;
   };
+  using RankedSum = std::conditional_t<contact_torques, ForceTorqueSum, ForceSum>;
   std::vector<RankedBody> body_;
   std::vector<RankedSum> sum_;
   std::vector<Pose> wall_base_;
