@@ -160,6 +160,40 @@ TYPED_TEST(PairLoop, TheSumsMatchAPlainSerialLoopOfContactCallsOverThePairs) {
   }
 }
 
+template <class T>
+class ReachLoop : public ::testing::Test {};
+using ReachLoopShapes = ::testing::Types<Disc, Spherocylinder, Ellipse>;
+TYPED_TEST_SUITE(ReachLoop, ReachLoopShapes);
+
+TYPED_TEST(ReachLoop, GatheringThePairsWithinReachChangesNoBitWhateverTheThreads) {
+  // The pair loop branches on reach for short lists and gathers the pairs within reach first
+  // for long ones (set_branching_pairs): the same forces, statistics and velocities, bit for
+  // bit, with one thread and with two (whose deferred contributions the gathering carries).
+  auto sim = dense_scene<TypeParam>(Control::stress);
+  sim.advance_to(0.05);
+  const auto& x = sim.state();
+  for (int threads : {1, 2}) {
+    state_type branching(x.size()), gathered(x.size());
+    EvaluationRecord rec_branching, rec_gathered;
+    for (bool gather : {false, true}) {
+      auto sys = sim.system();
+      sys.set_threads(threads, 0);
+      sys.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+      sys.force_rebuild(x);
+      sys.evaluate(x, gather ? gathered : branching, 0.0);
+      (gather ? rec_gathered : rec_branching) = sys.last_evaluation();
+    }
+    ASSERT_GT(rec_branching.contacts_flowing, 300);
+    ASSERT_GT(rec_branching.contacts_wall, 10);
+    EXPECT_TRUE(same_bits(gathered, branching)) << threads << " threads";
+    EXPECT_EQ(rec_gathered.contacts_flowing, rec_branching.contacts_flowing);
+    EXPECT_EQ(rec_gathered.contacts_wall, rec_branching.contacts_wall);
+    EXPECT_TRUE(same_bits(rec_gathered.overlap_sum, rec_branching.overlap_sum));
+    EXPECT_TRUE(same_bits(rec_gathered.force_top.x(), rec_branching.force_top.x()));
+    EXPECT_TRUE(same_bits(rec_gathered.shear_rate, rec_branching.shear_rate));
+  }
+}
+
 // The host keeps per-particle data in the neighbour list's rank order (the sums, the mobility
 // constants) and copies the sums into user order only when they are asked for. These tests read
 // the results through the user's numbering, computed independently of the ranks.

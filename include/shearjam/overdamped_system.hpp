@@ -195,6 +195,10 @@ class OverdampedSystem {
     prm_.threads = std::max(1, threads);
     forces_.set_threads(prm_.threads, min_particles);
   }
+  /// Listed pairs per thread up to which the pair loop branches on reach (speed only; see
+  /// ContactForceField::set_branching_pairs).
+  void set_branching_pairs(std::size_t pairs) { forces_.set_branching_pairs(pairs); }
+
   /// Bytes held by the system's per-particle and per-pair data (capacities).
   std::size_t memory_bytes() const {
     const auto& b = stiffness_scratch_;

@@ -229,6 +229,15 @@ class ContactForceField {
     if (pool_.pool && pool_.pool->size() != threads_) pool_.pool.reset();
     prepared_generation_ = -1;
   }
+  /// Listed pairs per thread up to which the pair loop branches on whether a pair is within
+  /// reach (and, for ellipses, certified apart); above it, it gathers the pairs to evaluate
+  /// first (reach_block, batched_block). Either way the same sums: the choice is speed only.
+  /// The defaults are where the two cost about the same on the machine of docs/performance.md
+  /// (session 8): 2^15 for discs (between N = 12000 and 16000, 2.6 pairs each), 2^14 for
+  /// ellipses (between N = 2000 and 4000, 7.7 pairs each). 0 always gathers.
+  void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
+  std::size_t branching_pairs() const { return branching_pairs_; }
+
   /// Threads in use (1 below the particle threshold) and as requested.
   int threads() const { return threads_; }
   int requested_threads() const { return requested_threads_; }
@@ -470,7 +479,8 @@ class ContactForceField {
            bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
            bytes(sum_) + bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) +
            bytes(defer_pairs_) + bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) +
-           bytes(visit_poses_) + batch_scratch_.size() * BatchScratch::bytes();
+           bytes(visit_poses_) + batch_scratch_.size() * BatchScratch::bytes() +
+           reach_scratch_.size() * block_pairs * sizeof(PairStart);
   }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x: its stored pose (axis made once,
@@ -572,7 +582,12 @@ class ContactForceField {
     if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
-    if constexpr (batched_pairs) batch_scratch_.resize(static_cast<std::size_t>(threads_));
+    if constexpr (batched_pairs) {
+      batch_scratch_.resize(static_cast<std::size_t>(threads_));
+    } else {
+      reach_scratch_.resize(static_cast<std::size_t>(threads_),
+                            std::vector<PairStart>(block_pairs));
+    }
     const auto& slots = neighbours_.slots();
     const std::size_t P = slots.size();
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
@@ -638,6 +653,7 @@ class ContactForceField {
   /// What the pair loop knows of pair p once its bounding circles overlap.
   struct PairStart {
     PairSlot slot;
+    std::uint32_t pair;  // its index p in the list
     std::uint8_t mask;
     Deferred* out;  // its deferred slot (Deferring and an earlier chunk adds to a body), or null
     double shift;   // the image of b nearest to a is b shifted by -shift in x
@@ -648,6 +664,7 @@ class ContactForceField {
   template <bool Deferring>
   [[gnu::always_inline]] bool pair_in_reach(std::size_t p, std::int32_t& d, PairStart& c) {
     c.slot = neighbours_.slots()[p];
+    c.pair = static_cast<std::uint32_t>(p);
     const RankedBody& body_a = body_[c.slot.a];
     const RankedBody& body_b = body_[c.slot.b];
     const Vec2& centre_a = body_a.centre();
@@ -692,6 +709,17 @@ class ContactForceField {
     }
   }
 
+  /// certified_apart without a branch on the warm start's validity (the same verdict).
+  [[gnu::always_inline]] bool certified_apart_unbranched(const NeighbourPair& pair,
+                                                         const PairStart& c,
+                                                         const Pose& pose_b) const {
+    const RankedBody& a = body_[c.slot.a];
+    return c.slot.b >= n_ ? separation::certified_apart_unbranched(
+                                a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b, pair.warm)
+                          : separation::certified_apart_unbranched(
+                                a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b, pair.warm);
+  }
+
   /// Force and torques of an overlapping pair from its geometry, added as add_contact does.
   [[gnu::always_inline]] void add_geometry(BlockStats& s, const PairStart& c, const Vec2& centre_b,
                                            const ContactGeometry& g) {
@@ -711,45 +739,84 @@ class ContactForceField {
   void pairs_in_blocks(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
     const std::size_t P = pairs.size();
+    const bool gather = static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
       const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
       const std::size_t p1 = std::min(P, p0 + block_pairs);
       if constexpr (batched_pairs) {
-        batched_block<Deferring>(p0, p1, d, batch_scratch_[static_cast<std::size_t>(t)], s);
-        block_stats_[static_cast<std::size_t>(k)] = s;
-        continue;
-      }
-      for (std::size_t p = p0; p < p1; ++p) {
-        PairStart c;
-        if (!pair_in_reach<Deferring>(p, d, c)) continue;  // bounding circles apart
-        if constexpr (disc_pairs) {
-          // Discs (geometry/disc_disc.hpp, the same operations): s = |r| - r_a - r_b with the
-          // ranked radii, n = r / |r|. No shape, pair record or warm start is touched (a disc's
-          // warm start is read only for concentric discs, which take the general path below).
-          const double dist = std::sqrt(c.d2);
-          if (dist > 0.0) {
-            const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
-            const Vec2 f = law_.force(delta) * Vec2{c.dx / dist, c.dy / dist};  // force on j
-            add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
-            continue;
-          }
-        }
-        const Pose pose_b = image_pose(c);
-        NeighbourPair& pair = pairs[p];
-        if (certified_apart(pair, c, pose_b)) continue;
-        const RankedBody& a = body_[c.slot.a];
-        ContactGeometry g;
-        if (!(c.slot.b >= n_
-                  ? contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
-                                           &pair.warm, g)
-                  : contact_if_overlapping(a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b,
-                                           &pair.warm, g)))
-          continue;
-        add_geometry(s, c, pose_b.centre, g);
+        batched_block<Deferring>(p0, p1, d, gather, batch_scratch_[static_cast<std::size_t>(t)], s);
+      } else if constexpr (disc_pairs) {
+        PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
+        reach_block<Deferring>(p0, p1, d, gather, scratch, s,
+                               [&](BlockStats& b, const PairStart& c) { disc_pair(b, c); });
+      } else {
+        PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
+        reach_block<Deferring>(p0, p1, d, gather, scratch, s,
+                               [&](BlockStats& b, const PairStart& c) { general_pair(b, c); });
       }
       block_stats_[static_cast<std::size_t>(k)] = s;
     }
+  }
+
+  /// A pair whose bounding circles overlap, by the shapes' contact geometry: unless the
+  /// separation certificate proves it apart, its overlap-only contact call and, if it overlaps,
+  /// its force and torques.
+  [[gnu::always_inline]] void general_pair(BlockStats& s, const PairStart& c) {
+    const Pose pose_b = image_pose(c);
+    NeighbourPair& pair = neighbours_.pairs()[c.pair];
+    if (certified_apart(pair, c, pose_b)) return;
+    const RankedBody& a = body_[c.slot.a];
+    ContactGeometry g;
+    if (!(c.slot.b >= n_ ? contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_],
+                                                  pose_b, &pair.warm, g)
+                         : contact_if_overlapping(a.shape(), a.pose(), body_[c.slot.b].shape(),
+                                                  pose_b, &pair.warm, g)))
+      return;
+    add_geometry(s, c, pose_b.centre, g);
+  }
+
+  /// The pairs [p0, p1) whose bounding circles overlap, each handed to evaluate(s, c) in pair
+  /// order. gather = false: one pass with a branch on that test. gather = true: two passes, the
+  /// pairs within reach first gathered into cand without a branch on it, then evaluated. The
+  /// test's outcome is close to random along the list, and a branch on it mispredicts every few
+  /// pairs once the list is too long for the branch predictor to learn its pattern (the disc
+  /// scene's pair loop on this machine: 9.4 ns per particle at N = 1e4, 25 at 1e5 with the
+  /// branch; 13.5 and 13.4 gathered; docs/performance.md, session 8). Same sums either way.
+  template <bool Deferring, class Evaluate>
+  [[gnu::always_inline]] void reach_block(std::size_t p0, std::size_t p1, std::int32_t& d,
+                                          bool gather, PairStart* cand, BlockStats& s,
+                                          Evaluate&& evaluate) {
+    if (!gather) {
+      for (std::size_t p = p0; p < p1; ++p) {
+        PairStart c;
+        if (pair_in_reach<Deferring>(p, d, c)) evaluate(s, c);
+      }
+      return;
+    }
+    std::size_t nc = 0;
+    for (std::size_t p = p0; p < p1; ++p) {
+      PairStart c;  // in registers: no load waits for the address of the previous store
+      const bool in_reach = pair_in_reach<Deferring>(p, d, c);
+      cand[nc] = c;
+      nc += in_reach;
+    }
+    for (std::size_t q = 0; q < nc; ++q) evaluate(s, cand[q]);
+  }
+
+  /// A disc pair whose bounding circles overlap (geometry/disc_disc.hpp, the same operations):
+  /// s = |r| - r_a - r_b with the ranked radii, n = r / |r|. No shape, pair record or warm start
+  /// is touched (a disc's warm start is read only for concentric discs, which take the general
+  /// path, as does a NaN distance).
+  [[gnu::always_inline]] void disc_pair(BlockStats& s, const PairStart& c) {
+    const double dist = std::sqrt(c.d2);
+    if (!(dist > 0.0)) [[unlikely]] {
+      general_pair(s, c);
+      return;
+    }
+    const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
+    const Vec2 f = law_.force(delta) * Vec2{c.dx / dist, c.dy / dist};  // force on j
+    add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
   }
 
   /// One thread's work arrays for batched_block, sized for a block (allocated once).
@@ -780,33 +847,50 @@ class ContactForceField {
   /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
   /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
   /// another shape) by the scalar call, then every overlapping candidate added in pair order.
+  /// gather: the candidates are picked without a branch on the two tests (as in reach_block).
   template <bool Deferring>
-  void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, BatchScratch& b,
+  void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, bool gather, BatchScratch& b,
                      BlockStats& s) {
     auto& pairs = neighbours_.pairs();
     std::size_t nc = 0, nj = 0, ns = 0;
     for (std::size_t p = p0; p < p1; ++p) {
       PairStart c;
-      if (!pair_in_reach<Deferring>(p, d, c)) continue;
-      const Pose pose_b = image_pose(c);
+      bool keep;
+      Pose pose_b;
       NeighbourPair& pair = pairs[p];
-      if (certified_apart(pair, c, pose_b)) continue;
+      if (!gather) {
+        if (!pair_in_reach<Deferring>(p, d, c)) continue;
+        pose_b = image_pose(c);
+        if (certified_apart(pair, c, pose_b)) continue;
+        keep = true;
+      } else {
+        // Both tests without a branch on their outcome (reach_block says why): the candidate
+        // and its job are written at the next free place whatever the verdict, and kept by
+        // advancing the counts.
+        const bool in_reach = pair_in_reach<Deferring>(p, d, c);
+        pose_b = image_pose(c);
+        keep = in_reach & !certified_apart_unbranched(pair, c, pose_b);
+      }
       const RankedBody& a = body_[c.slot.a];
-      auto& cand = b.candidates[nc++];
+      auto& cand = b.candidates[nc];
       cand.start = c;
       cand.centre_b = pose_b.centre;
       if (c.slot.b < n_) {
         b.jobs[nj] = {&a.shape(), &a.pose(), &body_[c.slot.b].shape(), pose_b, &pair.warm};
-        cand.result = static_cast<std::int32_t>(nj++);
+        cand.result = static_cast<std::int32_t>(nj);
+        nj += keep;
       } else if constexpr (batched_walls) {
         b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
-        cand.result = static_cast<std::int32_t>(nj++);
+        cand.result = static_cast<std::int32_t>(nj);
+        nj += keep;
       } else {
+        if (!keep) continue;  // a wall pair (few, and a predictable branch on the wall test)
         b.scalar_overlapping[ns] =
             contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
                                    &pair.warm, b.scalar_geometry[ns]);
         cand.result = -1 - static_cast<std::int32_t>(ns++);
       }
+      nc += keep;
     }
     contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
                                  b.overlapping.get());
@@ -958,7 +1042,10 @@ class ContactForceField {
   std::vector<std::uint8_t> defer_mask_;
   std::vector<Deferred> defer_buffer_;
   std::vector<BatchScratch> batch_scratch_;  // per thread (ellipse particles only)
+  // Per thread, a block's pairs within reach (the other shapes' two-pass loop).
+  std::vector<std::vector<PairStart>> reach_scratch_;
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
+  std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs ? 14 : 15);
   long prepared_generation_ = -1;
   PoolHolder pool_;
 };

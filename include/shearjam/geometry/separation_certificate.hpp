@@ -48,4 +48,16 @@ bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj
   return n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
 }
 
+/// certified_apart without a branch on warm.valid (the support functions are evaluated either
+/// way; an invalid warm start holds a finite normal): the same verdict, for a host that gathers
+/// the pairs to solve without branching on the outcome.
+template <class SI, class SJ>
+bool certified_apart_unbranched(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
+                                const WarmStart& warm) {
+  const Vec2 n = warm.normal();
+  const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
+  const bool apart = n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
+  return warm.valid & apart;
+}
+
 }  // namespace shearjam::separation
