@@ -35,6 +35,8 @@ void run_scene(benchmark::State& state, double aspect) {
   state.counters["pairs_per_particle"] = pairs_per_particle(sim);
   state.counters["contacts_per_particle"] =
       2.0 * static_cast<double>(rec.contacts_flowing) / s.particles;
+  // The untimed warm-up, for bench/peers/run_peers.py to check that LAMMPS got the same one.
+  state.counters["warm_up_steps"] = warm_up_steps(s);
   state.counters["rebuild_every"] =
       static_cast<double>(steps) / std::max(1L, sim.system().neighbours().builds() - builds0);
 }

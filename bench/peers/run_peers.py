@@ -19,7 +19,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 GRID = {900: (30, 30), 10000: (100, 100), 100000: (400, 250)}
 # Untimed warm-up, the same for every N and for both codes: a strain of 0.05 (gammadot 0.05,
-# dt 2e-4), as bench/peers/scene.hpp's warm_up_steps (the flow is settled after it).
+# dt 2e-4), as bench/peers/scene.hpp's warm_up_steps (the flow is settled after it); shearjam()
+# stops the driver when peer_bench reports another value.
 WARM_STEPS = 5000
 
 
@@ -76,6 +77,10 @@ def shearjam(build, name, n, threads):
                         f.name, '--benchmark_out_format=json'], check=True,
                        stdout=subprocess.DEVNULL)
         b = json.load(open(f.name))['benchmarks'][0]
+    if int(b['warm_up_steps']) != WARM_STEPS:
+        sys.exit(f'run_peers.py: WARM_STEPS = {WARM_STEPS} but {exe} warms up for '
+                 f'{int(b["warm_up_steps"])} steps (bench/peers/scene.hpp warm_up_steps): the two '
+                 'codes would time different flows; make them equal')
     wall = 1e9 / b['items_per_second']
     return {'wall_ns': wall, 'cpu_ns': wall * b['cpu_time'] / b['real_time'],
             'pairs_per_particle': b['pairs_per_particle'],
