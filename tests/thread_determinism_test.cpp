@@ -223,7 +223,9 @@ TYPED_TEST(RankedData, EachVelocityIsItsOwnParticlesMobilityOfItsOwnForceAfterEv
   for (int build = 0; build < 2; ++build) {
     const std::vector<std::int32_t> order_before = sys.neighbours().order();
     sys.force_rebuild(x);
-    if (build == 1) ASSERT_NE(sys.neighbours().order(), order_before) << "the ranks changed";
+    if (build == 1) {
+      ASSERT_NE(sys.neighbours().order(), order_before) << "the ranks changed";
+    }
     state_type dxdt(x.size());
     sys.evaluate(x, dxdt, 0.0);
     const double gammadot = sys.last_evaluation().shear_rate;

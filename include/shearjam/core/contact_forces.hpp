@@ -827,11 +827,13 @@ class ContactForceField {
       std::int32_t result;  // >= 0: its batch job; < 0: -1 - its scalar result
     };
     std::vector<Candidate> candidates;
+    std::vector<PairStart> in_reach;  // gathered pairs within reach (batched_block, gather)
     std::vector<ContactJob<Ellipse, Ellipse>> jobs;
     std::vector<ContactGeometry> geometry, scalar_geometry;
     std::unique_ptr<bool[]> overlapping, scalar_overlapping;
     BatchScratch()
         : candidates(block_pairs),
+          in_reach(block_pairs),
           jobs(block_pairs),
           geometry(block_pairs),
           scalar_geometry(block_pairs),
@@ -840,8 +842,9 @@ class ContactForceField {
     BatchScratch(const BatchScratch&) : BatchScratch() {}
     BatchScratch& operator=(const BatchScratch&) { return *this; }
     static constexpr std::size_t bytes() {
-      return block_pairs * (sizeof(Candidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
-                            2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
+      return block_pairs *
+             (sizeof(Candidate) + sizeof(PairStart) + sizeof(ContactJob<Ellipse, Ellipse>) +
+              2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
     }
   };
   /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
@@ -853,24 +856,10 @@ class ContactForceField {
                      BlockStats& s) {
     auto& pairs = neighbours_.pairs();
     std::size_t nc = 0, nj = 0, ns = 0;
-    for (std::size_t p = p0; p < p1; ++p) {
-      PairStart c;
-      bool keep;
-      Pose pose_b;
-      NeighbourPair& pair = pairs[p];
-      if (!gather) {
-        if (!pair_in_reach<Deferring>(p, d, c)) continue;
-        pose_b = image_pose(c);
-        if (certified_apart(pair, c, pose_b)) continue;
-        keep = true;
-      } else {
-        // Both tests without a branch on their outcome (reach_block says why): the candidate
-        // and its job are written at the next free place whatever the verdict, and kept by
-        // advancing the counts.
-        const bool in_reach = pair_in_reach<Deferring>(p, d, c);
-        pose_b = image_pose(c);
-        keep = in_reach & !certified_apart_unbranched(pair, c, pose_b);
-      }
+    // A candidate (kept: bounding circles overlap and not certified apart) and its job, written
+    // at the next free place whatever keep says, and kept by advancing the counts.
+    auto add_candidate = [&](const PairStart& c, const Pose& pose_b, bool keep) {
+      NeighbourPair& pair = pairs[c.pair];
       const RankedBody& a = body_[c.slot.a];
       auto& cand = b.candidates[nc];
       cand.start = c;
@@ -884,13 +873,37 @@ class ContactForceField {
         cand.result = static_cast<std::int32_t>(nj);
         nj += keep;
       } else {
-        if (!keep) continue;  // a wall pair (few, and a predictable branch on the wall test)
+        if (!keep) return;  // a wall pair (few, and a predictable branch on the wall test)
         b.scalar_overlapping[ns] =
             contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
                                    &pair.warm, b.scalar_geometry[ns]);
         cand.result = -1 - static_cast<std::int32_t>(ns++);
       }
       nc += keep;
+    };
+    if (!gather) {
+      for (std::size_t p = p0; p < p1; ++p) {
+        PairStart c;
+        if (!pair_in_reach<Deferring>(p, d, c)) continue;
+        const Pose pose_b = image_pose(c);
+        if (certified_apart(pairs[p], c, pose_b)) continue;
+        add_candidate(c, pose_b, true);
+      }
+    } else {
+      // Both tests without a branch on their outcome (reach_block says why): the pairs within
+      // reach gathered first, then the certificate on those only.
+      std::size_t nr = 0;
+      for (std::size_t p = p0; p < p1; ++p) {
+        PairStart c;  // in registers: no load waits for the address of the previous store
+        const bool in_reach = pair_in_reach<Deferring>(p, d, c);
+        b.in_reach[nr] = c;
+        nr += in_reach;
+      }
+      for (std::size_t q = 0; q < nr; ++q) {
+        const PairStart& c = b.in_reach[q];
+        const Pose pose_b = image_pose(c);
+        add_candidate(c, pose_b, !certified_apart_unbranched(pairs[c.pair], c, pose_b));
+      }
     }
     contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
                                  b.overlapping.get());
