@@ -234,7 +234,8 @@ class ContactForceField {
   /// first (reach_block, batched_block). Either way the same sums: the choice is speed only.
   /// The defaults are where the two cost about the same on the machine of docs/performance.md
   /// (session 8): 2^15 for discs (between N = 12000 and 16000, 2.6 pairs each), 2^14 for
-  /// ellipses (between N = 2000 and 4000, 7.7 pairs each). 0 always gathers.
+  /// ellipses (between N = 2000 and 4000, 7.7 pairs each; measured before the ellipse gathering
+  /// tested the certificate on the pairs within reach only). 0 always gathers.
   void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
   std::size_t branching_pairs() const { return branching_pairs_; }
 
@@ -694,30 +695,23 @@ class ContactForceField {
 
   /// True when the separation certificate proves pair p apart along its last normal (exact;
   /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver.
+  /// Unbranched: without a branch on the warm start's validity (the same verdict).
+  template <bool Unbranched = false>
   [[gnu::always_inline]] bool certified_apart(const NeighbourPair& pair, const PairStart& c,
                                               const Pose& pose_b) const {
     if constexpr (separation::worthwhile<Shape, Shape> ||
                   separation::worthwhile<Shape, wall_shape_type>) {
       const RankedBody& a = body_[c.slot.a];
-      return c.slot.b >= n_
-                 ? separation::certified_apart(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_],
-                                               pose_b, pair.warm)
-                 : separation::certified_apart(a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b,
-                                               pair.warm);
+      auto test = [&](const auto& shape_b) {
+        return Unbranched
+                   ? separation::certified_apart_unbranched(a.shape(), a.pose(), shape_b, pose_b,
+                                                            pair.warm)
+                   : separation::certified_apart(a.shape(), a.pose(), shape_b, pose_b, pair.warm);
+      };
+      return c.slot.b >= n_ ? test(wall_shapes_[c.slot.b - n_]) : test(body_[c.slot.b].shape());
     } else {
       return false;
     }
-  }
-
-  /// certified_apart without a branch on the warm start's validity (the same verdict).
-  [[gnu::always_inline]] bool certified_apart_unbranched(const NeighbourPair& pair,
-                                                         const PairStart& c,
-                                                         const Pose& pose_b) const {
-    const RankedBody& a = body_[c.slot.a];
-    return c.slot.b >= n_ ? separation::certified_apart_unbranched(
-                                a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b, pair.warm)
-                          : separation::certified_apart_unbranched(
-                                a.shape(), a.pose(), body_[c.slot.b].shape(), pose_b, pair.warm);
   }
 
   /// Force and torques of an overlapping pair from its geometry, added as add_contact does.
@@ -794,14 +788,24 @@ class ContactForceField {
       }
       return;
     }
-    std::size_t nc = 0;
+    const std::size_t nc = gather_in_reach<Deferring>(p0, p1, d, cand);
+    for (std::size_t q = 0; q < nc; ++q) evaluate(s, cand[q]);
+  }
+
+  /// The starts of the pairs [p0, p1) whose bounding circles overlap, into out in pair order,
+  /// without a branch on that test (every start is written at the next free place and kept by
+  /// advancing the count); returns their number.
+  template <bool Deferring>
+  [[gnu::always_inline]] std::size_t gather_in_reach(std::size_t p0, std::size_t p1,
+                                                     std::int32_t& d, PairStart* out) {
+    std::size_t n = 0;
     for (std::size_t p = p0; p < p1; ++p) {
       PairStart c;  // in registers: no load waits for the address of the previous store
       const bool in_reach = pair_in_reach<Deferring>(p, d, c);
-      cand[nc] = c;
-      nc += in_reach;
+      out[n] = c;
+      n += in_reach;
     }
-    for (std::size_t q = 0; q < nc; ++q) evaluate(s, cand[q]);
+    return n;
   }
 
   /// A disc pair whose bounding circles overlap (geometry/disc_disc.hpp, the same operations):
@@ -892,17 +896,11 @@ class ContactForceField {
     } else {
       // Both tests without a branch on their outcome (reach_block says why): the pairs within
       // reach gathered first, then the certificate on those only.
-      std::size_t nr = 0;
-      for (std::size_t p = p0; p < p1; ++p) {
-        PairStart c;  // in registers: no load waits for the address of the previous store
-        const bool in_reach = pair_in_reach<Deferring>(p, d, c);
-        b.in_reach[nr] = c;
-        nr += in_reach;
-      }
+      const std::size_t nr = gather_in_reach<Deferring>(p0, p1, d, b.in_reach.data());
       for (std::size_t q = 0; q < nr; ++q) {
         const PairStart& c = b.in_reach[q];
         const Pose pose_b = image_pose(c);
-        add_candidate(c, pose_b, !certified_apart_unbranched(pairs[c.pair], c, pose_b));
+        add_candidate(c, pose_b, !certified_apart<true>(pairs[c.pair], c, pose_b));
       }
     }
     contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),

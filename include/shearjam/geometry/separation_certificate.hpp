@@ -38,19 +38,9 @@ inline constexpr bool worthwhile = std::is_same_v<SI, Ellipse> || std::is_same_v
 
 inline constexpr double margin = 1e-9;
 
-/// True when the warm-start normal proves the bodies apart (false when it cannot say).
-template <class SI, class SJ>
-bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
-                     const WarmStart& warm) {
-  if (!warm.valid) return false;
-  const Vec2 n = warm.normal();
-  const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
-  return n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
-}
-
-/// certified_apart without a branch on warm.valid (the support functions are evaluated either
-/// way; an invalid warm start holds a finite normal): the same verdict, for a host that gathers
-/// the pairs to solve without branching on the outcome.
+/// The certificate without a branch on warm.valid (the support functions are evaluated either
+/// way; an invalid warm start holds a finite normal), for a host that gathers the pairs to solve
+/// without branching on the outcome.
 template <class SI, class SJ>
 bool certified_apart_unbranched(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
                                 const WarmStart& warm) {
@@ -58,6 +48,14 @@ bool certified_apart_unbranched(const SI& si, const Pose& pi_, const SJ& sj, con
   const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
   const bool apart = n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
   return warm.valid & apart;
+}
+
+/// True when the warm-start normal proves the bodies apart (false when it cannot say); the same
+/// verdict as certified_apart_unbranched, its support functions skipped without a warm start.
+template <class SI, class SJ>
+bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
+                     const WarmStart& warm) {
+  return warm.valid && certified_apart_unbranched(si, pi_, sj, pj, warm);
 }
 
 }  // namespace shearjam::separation
