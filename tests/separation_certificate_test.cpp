@@ -1,7 +1,8 @@
 // The separation certificate (include/shearjam/geometry/separation_certificate.hpp) against the
 // exact contact geometry (itself checked against a brute-force oracle in
 // contact_geometry_oracle_test): it never certifies a touching pair, whatever direction it is
-// given, and it certifies every pair apart by more than the margin when given the exact normal.
+// given, and it certifies every pair apart by more than the margin when given the exact normal;
+// the spherocylinders' axes certificate likewise, for the gaps normal to a flank.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -73,6 +74,46 @@ TYPED_TEST(SeparationCertificate, NeverCertifiesATouchingPairAndCertifiesEveryPa
   }
   EXPECT_GT(touching, 2000);
   EXPECT_GT(apart, 2000);
+}
+
+// The axes certificate of two spherocylinders (no warm start): never a touching pair, also
+// right at contact (pairs moved along their exact normal to a gap within +-1e-3 of touching,
+// crossing and parallel ones included), and every pair apart beyond the margin whose exact
+// normal is normal to a flank of either body (then the certificate's axis is that normal).
+TEST(AxesCertificate, NeverCertifiesATouchingSpherocylinderPairAndCertifiesEveryFlankGap) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> angle(-pi, pi), u(0.0, 1.0);
+  int touching = 0, flank_gaps = 0, certified = 0;
+  for (int k = 0; k < 40000; ++k) {
+    const Spherocylinder si = random_shape<Spherocylinder>(rng);
+    const Spherocylinder sj = random_shape<Spherocylinder>(rng);
+    const Pose pi_(Vec2{0.0, 0.0}, angle(rng));
+    const double reach = si.bounding_radius() + sj.bounding_radius();
+    const double phi = angle(rng);
+    // a quarter of the pairs parallel or antiparallel (flank on flank)
+    const double theta_j = k % 4 == 0 ? pi_.theta + (k % 8 == 0 ? 0.0 : pi) : angle(rng);
+    Pose pj(Vec2{std::cos(phi), std::sin(phi)} * (reach * (0.1 + 1.1 * u(rng))), theta_j);
+    if (k % 2 == 1) {
+      // near contact: along the exact normal to a gap within +-1e-3
+      const ContactGeometry g0 = contact(si, pi_, sj, pj);
+      pj = Pose(pj.centre + (1e-3 * (2.0 * u(rng) - 1.0) - g0.signed_distance) * g0.normal,
+                pj.theta);
+    }
+    const ContactGeometry g = contact(si, pi_, sj, pj);
+    const bool says_apart = separation::axes_certified_apart(si, pi_, sj, pj);
+    certified += says_apart;
+    if (g.signed_distance <= 0.0) {
+      ++touching;
+      EXPECT_FALSE(says_apart) << k << ": overlap " << -g.signed_distance << " certified apart";
+    } else if (g.signed_distance > 1e-6 &&
+               (si.is_flank_normal(g.normal, pi_.axis) || sj.is_flank_normal(g.normal, pj.axis))) {
+      ++flank_gaps;
+      EXPECT_TRUE(says_apart) << k << ": flank gap " << g.signed_distance << " not certified";
+    }
+  }
+  EXPECT_GT(touching, 10000);
+  EXPECT_GT(flank_gaps, 3000);
+  EXPECT_GT(certified, 5000);
 }
 
 }  // namespace

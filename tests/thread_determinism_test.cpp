@@ -194,6 +194,85 @@ TYPED_TEST(ReachLoop, GatheringThePairsWithinReachChangesNoBitWhateverTheThreads
   }
 }
 
+/// The smaller width of a body (the unit of the common-normal solver's tolerances).
+double width(const Disc& d) { return d.diameter; }
+double width(const Ellipse& e) { return std::min(e.a, e.b); }
+double width(const Spherocylinder& s) { return s.b; }
+
+TYPED_TEST(ReachLoop, EveryParticlesForceAndTorqueIsTheBruteForceSumOverAllBodies) {
+  // The pair loop skips pairs by the reach test and, for ellipses and spherocylinders, by a
+  // separation certificate, branching or gathered: whatever it skips must be apart. Oracle:
+  // every flowing pair and every particle-wall pair of the scene (nearest periodic image), each
+  // by contact() and the contact law, force -f n on i and the torque of the contact point.
+  auto sim = dense_scene<TypeParam>(Control::stress);
+  sim.advance_to(0.05);
+  const auto& x = sim.state();
+  const std::int32_t N = sim.system().particle_count();
+  // and the bounds on the difference of the two, per particle
+  std::vector<double> fx(static_cast<std::size_t>(N)), fy(fx), tq(fx), f_size(fx), t_size(fx);
+  {
+    const auto& sys = sim.system();
+    const double L = sys.boundary().length();
+    const auto& law = sys.contact_forces().contact_law();
+    auto add = [&](std::int32_t i, const ContactGeometry& g, const Vec2& centre, double si_width,
+                   double sj_width) {
+      if (!(g.signed_distance < 0.0)) return;
+      const Vec2 f = law.force(-g.signed_distance) * g.normal;  // on j
+      const auto k = static_cast<std::size_t>(i);
+      fx[k] -= f.x();
+      fy[k] -= f.y();
+      const double t = TypeParam::has_orientation ? cross(g.contact_point - centre, f) : 0.0;
+      tq[k] -= t;
+      // Round-off of the two summation orders; for ellipses also the common-normal solver's
+      // guarantees (common_normal.hpp, accept: |s| to 1e-13, the normal's angle to 1e-11, the
+      // support points to 1e-10, in units of the smaller width), twice (host and oracle each).
+      f_size[k] += 1e-12 * f.norm();
+      t_size[k] += 1e-12 * std::abs(t);
+      if constexpr (std::same_as<TypeParam, Ellipse>) {
+        const double w = std::min(si_width, sj_width), stiffness = f.norm() / -g.signed_distance;
+        const double df = 2.0 * (1e-11 * f.norm() + 1e-13 * w * stiffness);
+        f_size[k] += df;
+        t_size[k] += 2.0 * 1e-10 * w * f.norm() + (g.contact_point - centre).norm() * df;
+      }
+    };
+    for (std::int32_t i = 0; i < N; ++i) {
+      const Pose pi_{Vec2{x[3 * i], x[3 * i + 1]}, x[3 * i + 2]};
+      const auto& si = sys.particles().shape[static_cast<std::size_t>(i)];
+      for (std::int32_t j = 0; j < N; ++j) {
+        if (j == i) continue;
+        Pose pj{Vec2{x[3 * j], x[3 * j + 1]}, x[3 * j + 2]};
+        pj.centre.x() -= L * std::nearbyint((pj.centre.x() - pi_.centre.x()) / L);
+        const auto& sj = sys.particles().shape[static_cast<std::size_t>(j)];
+        add(i, contact(si, pi_, sj, pj), pi_.centre, width(si), width(sj));
+      }
+      for (std::int32_t w = 0; w < sys.wall_count(); ++w) {
+        Pose pw = sys.wall_pose(x, w);
+        pw.centre.x() -= L * std::nearbyint((pw.centre.x() - pi_.centre.x()) / L);
+        add(i, contact(si, pi_, sys.wall_shape(w), pw), pi_.centre, width(si),
+            width(sys.wall_shape(w)));
+      }
+    }
+  }
+  for (bool gather : {false, true}) {
+    auto sys = sim.system();
+    sys.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+    sys.force_rebuild(x);
+    state_type dxdt(x.size());
+    sys.evaluate(x, dxdt, 0.0);
+    const auto& forces = sys.contact_forces();
+    int loaded = 0;
+    for (std::int32_t i = 0; i < N; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      EXPECT_NEAR(forces.fx()[k], fx[k], f_size[k]) << "particle " << i << ", gather " << gather;
+      EXPECT_NEAR(forces.fy()[k], fy[k], f_size[k]) << "particle " << i << ", gather " << gather;
+      EXPECT_NEAR(forces.torque()[k], tq[k], t_size[k])
+          << "particle " << i << ", gather " << gather;
+      loaded += fx[k] != 0.0 || fy[k] != 0.0;
+    }
+    EXPECT_GT(loaded, N / 2) << "too few particles in contact: the oracle is nearly vacuous";
+  }
+}
+
 // The host keeps per-particle data in the neighbour list's rank order (the sums, the mobility
 // constants) and copies the sums into user order only when they are asked for. These tests read
 // the results through the user's numbering, computed independently of the ranks.

@@ -181,6 +181,8 @@ class ContactForceField {
   /// and are then added in pair order, as the scalar loop adds them. Wall pairs join the batch
   /// when the walls are ellipses too.
   static constexpr bool batched_pairs = std::same_as<Shape, Ellipse>;
+  /// Spherocylinder pairs within reach are also tested by the axes certificate when gathered.
+  static constexpr bool axes_certificate = std::same_as<Shape, Spherocylinder>;
   static constexpr bool batched_walls = batched_pairs && std::same_as<wall_shape_type, Ellipse>;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
   static constexpr std::size_t block_pairs = 256;
@@ -230,12 +232,14 @@ class ContactForceField {
     prepared_generation_ = -1;
   }
   /// Listed pairs per thread up to which the pair loop branches on whether a pair is within
-  /// reach (and, for ellipses, certified apart); above it, it gathers the pairs to evaluate
-  /// first (reach_block, batched_block). Either way the same sums: the choice is speed only.
-  /// The defaults are where the two cost about the same on the machine of docs/performance.md
-  /// (session 8): 2^15 for discs (between N = 12000 and 16000, 2.6 pairs each), 2^14 for
-  /// ellipses (between N = 2000 and 4000, 7.7 pairs each; measured before the ellipse gathering
-  /// tested the certificate on the pairs within reach only). 0 always gathers.
+  /// reach (and, for ellipses and spherocylinders, certified apart); above it, it gathers the
+  /// pairs to evaluate first (reach_block, batched_block). Either way the same sums: the choice
+  /// is speed only. The defaults are where the two cost about the same on the machine of
+  /// docs/performance.md: 2^15 for discs (session 8: between N = 12000 and 16000, 2.6 pairs
+  /// each), 2^14 for ellipses (between N = 2000 and 4000, 7.7 pairs each; session 9 with the
+  /// two-stage gathering: branching still cheaper at 2000), 2^13 for spherocylinders (session 9,
+  /// with the axes certificate: branching cheaper at N = 900, gathering at 2000, 6.7 pairs
+  /// each). 0 always gathers.
   void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
   std::size_t branching_pairs() const { return branching_pairs_; }
 
@@ -784,12 +788,39 @@ class ContactForceField {
     if (!gather) {
       for (std::size_t p = p0; p < p1; ++p) {
         PairStart c;
-        if (pair_in_reach<Deferring>(p, d, c)) evaluate(s, c);
+        if (pair_in_reach<Deferring>(p, d, c) && !axes_certified_apart(c)) evaluate(s, c);
       }
       return;
     }
-    const std::size_t nc = gather_in_reach<Deferring>(p0, p1, d, cand);
+    std::size_t nc = gather_in_reach<Deferring>(p0, p1, d, cand);
+    if constexpr (axes_certificate) {
+      // Second stage: the pairs within reach that the axes certificate does not prove apart,
+      // compacted in place without a branch on its outcome (what is left is mostly touching).
+      std::size_t kept = 0;
+      for (std::size_t q = 0; q < nc; ++q) {
+        const PairStart c = cand[q];
+        cand[kept] = c;
+        kept += !axes_certified_apart(c);
+      }
+      nc = kept;
+    }
     for (std::size_t q = 0; q < nc; ++q) evaluate(s, cand[q]);
+  }
+
+  /// Spherocylinder pairs: whether the certificate along the two bodies' axes and normals proves
+  /// pair c apart (geometry/separation_certificate.hpp); wall pairs are not tested.
+  [[gnu::always_inline]] bool axes_certified_apart(const PairStart& c) const {
+    if constexpr (axes_certificate) {
+      const RankedBody& a = body_[c.slot.a];
+      const RankedBody& b = body_[std::min(c.slot.b, n_ - 1)];  // a wall pair reads a body, unused
+      Pose pose_b;
+      pose_b.centre = Vec2{b.centre().x() - c.shift, b.centre().y()};
+      pose_b.axis = b.pose().axis;
+      return c.slot.b < n_ &&
+             separation::axes_certified_apart(a.shape(), a.pose(), b.shape(), pose_b);
+    } else {
+      return false;
+    }
   }
 
   /// The starts of the pairs [p0, p1) whose bounding circles overlap, into out in pair order,
@@ -1056,7 +1087,9 @@ class ContactForceField {
   // Per thread, a block's pairs within reach (the other shapes' two-pass loop).
   std::vector<std::vector<PairStart>> reach_scratch_;
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
-  std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs ? 14 : 15);
+  std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs      ? 14
+                                                    : axes_certificate ? 13
+                                                                       : 15);
   long prepared_generation_ = -1;
   PoolHolder pool_;
 };

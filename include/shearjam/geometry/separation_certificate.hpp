@@ -58,4 +58,27 @@ bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj
   return warm.valid && certified_apart_unbranched(si, pi_, sj, pj, warm);
 }
 
+/// Spherocylinders: the certificate along the axes and normals of the two bodies, no warm start.
+/// Each spherocylinder lies in its rectangle (half-extents L + r along its axis e, r along
+/// u = perp(e)), and for n = +-u_i, +-u_j, +-e_i, +-e_j (the sign towards r = c_j - c_i)
+///   f(n) = |n.r| - h_i(n) - h_j(n),   h_k(n) = L_k |n.e_k| + r_k   (spherocylinder_pairs.hpp),
+/// so max f > 0 proves the bodies apart; asked for above margin (L_i + L_j + r_i + r_j), as the
+/// warm-start certificate, so that a certified pair is apart beyond any round-off of the exact
+/// solve. Four dot products, four absolute values, no branch and no sqrt; false for a pair of
+/// two segments that cross (every f < 0).
+inline bool axes_certified_apart(const Spherocylinder& si, const Pose& pi_,
+                                 const Spherocylinder& sj, const Pose& pj) {
+  const Vec2 r = pj.centre - pi_.centre;
+  const Vec2 &ei = pi_.axis, &ej = pj.axis;
+  const double Li = 0.5 * si.segment_length(), Lj = 0.5 * sj.segment_length();
+  const double reach = si.cap_radius() + sj.cap_radius();
+  const double cos_g = std::abs(ei.dot(ej)), sin_g = std::abs(cross(ei, ej));
+  const double along_ui = std::abs(cross(ei, r)) - Lj * sin_g;    // n = +-u_i
+  const double along_uj = std::abs(cross(ej, r)) - Li * sin_g;    // n = +-u_j
+  const double along_ei = std::abs(ei.dot(r)) - Li - Lj * cos_g;  // n = +-e_i
+  const double along_ej = std::abs(ej.dot(r)) - Lj - Li * cos_g;  // n = +-e_j
+  const double best = std::max(std::max(along_ui, along_uj), std::max(along_ei, along_ej));
+  return best - reach > margin * (Li + Lj + reach);
+}
+
 }  // namespace shearjam::separation
