@@ -33,6 +33,16 @@ for shape in ellipse disc; do
   grep -q 'ImplicitEuler\|implicit_euler' "$out/meta.json" || fail "$shape: meta.json variant"
   rows=$(wc -l < "$out/realization_000/timeseries.csv")
   [ "$rows" -gt 10 ] || fail "$shape: only $rows time-series lines"
+  # The stepper's counters in meta.json: every step taken was accepted once, and each accepted
+  # step needed at least one right-hand-side evaluation and one factorisation.
+  /usr/bin/python3 - "$out/meta.json" <<'PY' || fail "$shape: meta.json stepper counters"
+import json, sys
+r = json.load(open(sys.argv[1]))["realizations"][0]
+c = r["stepper"]
+assert c["accepted"] == r["steps"] > 0, (c["accepted"], r["steps"])
+assert c["evaluations"] >= c["accepted"] and c["factorisations"] >= 1, c
+assert c["patterns"] >= 1 and c["patterns"] <= c["factorisations"], c
+PY
 done
 
 # Killed (SIGKILL) after its first checkpoint and resumed: the same outputs, bit for bit.

@@ -54,6 +54,11 @@ void write_meta(const RunContext& ctx, const Variant& v, const std::vector<Reali
                      {"steps", r[k].steps},
                      {"ok", r[k].ok},
                      {"error", r[k].error}});
+    if (!r[k].stepper.empty()) {
+      nlohmann::json counts = nlohmann::json::object();
+      for (const auto& [name, count] : r[k].stepper) counts[name] = count;
+      reals.back()["stepper"] = counts;
+    }
   }
   j["cpu_seconds"] = cpu;
   j["realizations"] = reals;

@@ -7,6 +7,8 @@
 #include <shearjam/io/scene.hpp>
 #include <shearjam/protocol/reversal_protocol.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace shearjam::app {
 
@@ -41,6 +43,9 @@ struct RealizationResult {
   bool ok = false;
   bool bad_input = false;  // the scene cannot be run (e.g. its phi cannot be prepared)
   std::string error;
+  // The stepper's counters (implicit Euler: steps, rejections, factorisations, evaluations...)
+  // of this process's run of the realization; empty for steppers that keep none.
+  std::vector<std::pair<std::string, long>> stepper;
 };
 
 }  // namespace shearjam::app

@@ -207,6 +207,9 @@ class RealizationRunner {
       finalize_rescaled_time(progress);
       write_summary(result.summary, progress);
       result.steps = sim.steps();
+      if constexpr (requires { sim.stepping().stats().named(); })
+        for (const auto& [name, count] : sim.stepping().stats().named())
+          result.stepper.emplace_back(std::string(name), count);
       result.ok = true;
     } catch (const PreparationFailed& e) {
       result.error = e.what();

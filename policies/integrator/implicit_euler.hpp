@@ -54,6 +54,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace shearjam {
@@ -94,6 +95,22 @@ struct ImplicitEulerStats {
   long rebuilds = 0;           // neighbour-list rebuilds forced at the start of a step
   long patterns = 0;           // Newton-matrix patterns made (a contact outside the last one)
   double last_change_fraction = 0.0;
+
+  /// The counters by name, for a run's report (the app's meta.json).
+  std::vector<std::pair<std::string_view, long>> named() const {
+    return {{"accepted", accepted},
+            {"rejected_newton", rejected_newton},
+            {"rejected_contacts", rejected_contacts},
+            {"rejected_strain", rejected_strain},
+            {"factorisations", newton_iterations},
+            {"chord_iterations", chord_iterations},
+            {"chord_restarts", chord_restarts},
+            {"evaluations", evaluations},
+            {"backtracks", backtracks},
+            {"geometric_dropped", geometric_dropped},
+            {"rebuilds", rebuilds},
+            {"patterns", patterns}};
+  }
 };
 
 template <NewtonLinearSolver LinearSolver = SimplicialLdltSolver>
