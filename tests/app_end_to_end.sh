@@ -27,6 +27,13 @@ done
 [ "$(wc -l < "$work/a/summary.csv")" -eq 3 ] || fail "summary.csv should have a header and 2 rows"
 grep -qi nan "$work/a/realization_000/timeseries.csv" && fail "NaN written to the time series"
 grep -q '"variant"' "$work/a/meta.json" || fail "meta.json lacks the variant"
+# meta.json names the commit the binary was built from (made at build time, not at configure
+# time): the source tree's HEAD, whatever was committed after the build directory was configured.
+src=$(cd "$(dirname "$0")/.." && pwd)
+if head=$(git -C "$src" rev-parse --short HEAD 2>/dev/null); then
+  grep -q "\"git_revision\": \"$head" "$work/a/meta.json" \
+    || fail "meta.json's git_revision is not HEAD ($head): $(grep git_revision "$work/a/meta.json")"
+fi
 grep -q '^phi = 0.80000000000000004$' "$work/a/scene.ini" || fail "scene.ini lacks resolved phi"
 grep -q '^integrator = euler$' "$work/a/scene.ini" || fail "scene.ini lacks the integrator"
 

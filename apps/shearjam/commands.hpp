@@ -13,4 +13,7 @@ int info_command(const std::vector<std::string>& args);
 int run_command(const std::vector<std::string>& args);
 int sweep_command(const std::vector<std::string>& args);
 
+/// `git describe --always --dirty` of the tree the binary was built from (made at build time).
+const char* git_revision();
+
 }  // namespace shearjam::app

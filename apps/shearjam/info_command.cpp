@@ -17,7 +17,7 @@ int info_command(const std::vector<std::string>& args) {
     std::cerr << "shearjam info: unexpected argument '" << a << "'\n";
     return 2;
   }
-  std::cout << "shearjam " << SHEARJAM_VERSION << " (" << SHEARJAM_GIT_REVISION << ")\n"
+  std::cout << "shearjam " << SHEARJAM_VERSION << " (" << git_revision() << ")\n"
             << "policies: shapes disc, ellipse, spherocylinder; contact laws hookean, hertzian "
                "(library); hydrodynamics stokes_drag; boundaries rough_walls, unbounded; "
                "integrators capped_euler, euler, runge_kutta4, runge_kutta_cash_karp54, "

@@ -40,7 +40,7 @@ void write_meta(const RunContext& ctx, const Variant& v, const std::vector<Reali
                 double wall_seconds, const std::string& status) {
   nlohmann::json j;
   j["version"] = SHEARJAM_VERSION;
-  j["git_revision"] = SHEARJAM_GIT_REVISION;
+  j["git_revision"] = git_revision();
   j["variant"] = v.type_name;
   j["status"] = status;
   j["wall_clock_seconds"] = wall_seconds;

@@ -493,7 +493,7 @@ int sweep_command(const std::vector<std::string>& args) {
                 << "\n";
     j["binary"] = binary.string();
     j["version"] = SHEARJAM_VERSION;
-    j["git_revision"] = SHEARJAM_GIT_REVISION;
+    j["git_revision"] = git_revision();
     j["runs"] = runs.size();
     j["realizations_per_point"] = st.realizations;
     j["study_seed"] = st.seed;
