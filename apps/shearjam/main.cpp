@@ -3,9 +3,27 @@
 #include <string>
 #include <vector>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include "commands.hpp"
 
 namespace {
+/// The implicit stepper's sparse LDL^T (Eigen) allocates its permuted copy of the Newton matrix
+/// and its orderings afresh at every factorisation; with glibc's default thresholds (large
+/// blocks mapped, freed heap tops given back) those allocations kept faulting their pages in
+/// again (4.4 % of the paper scene's samples in page faults, 2.6 % in memmove). Freed memory
+/// is kept instead: blocks up to 32 MB (glibc's largest threshold) come from the heap and the
+/// heap is not trimmed below 1 GB. Numbers are unchanged (docs/performance.md, session 9).
+/// Blocks above 32 MB (particle arrays of huge scenes) are still mapped and given back.
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+}
+
 void usage(std::ostream& out) {
   out << "Usage: shearjam COMMAND [OPTIONS]\n\n"
          "Commands:\n"
@@ -20,6 +38,7 @@ void usage(std::ostream& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   if (argc < 2) {
     usage(std::cerr);
     return 2;
