@@ -110,56 +110,6 @@ class PairLoop : public ::testing::Test {};
 using AllShapes = ::testing::Types<Disc, Spherocylinder, Ellipse>;
 TYPED_TEST_SUITE(PairLoop, AllShapes);
 
-TYPED_TEST(PairLoop, TheSumsMatchAPlainSerialLoopOfContactCallsOverThePairs) {
-  // The deferred contributions of two threads really land, and the host's shortcuts (the inline
-  // disc-disc closed form, the overlap-only calls, the separation certificate) change no force:
-  // the forces equal a direct loop of contact() over the list.
-  auto sim = dense_scene<TypeParam>(Control::rate);
-  sim.advance_to(0.05);
-  auto sys = sim.system();
-  sys.set_threads(2, 0);
-  sys.force_rebuild(sim.state());
-  state_type dxdt(sim.state().size());
-  sys.evaluate(sim.state(), dxdt, 0.0);
-  auto forces = sys.contact_forces();
-  const std::int32_t n = sys.particle_count();
-  std::vector<double> fx(n, 0.0), fy(n, 0.0), torque(n, 0.0);
-  const auto& shapes = sys.particles().shape;
-  forces.visit_pairs(
-      shapes, sim.state(), 0.0,
-      [&](NeighbourPair& p, const Pose& pi, const auto& sj, const Pose& pj, bool wall) {
-        WarmStart w = p.warm;
-        const ContactGeometry g = contact(shapes[p.i], pi, sj, pj, &w);
-        if (g.signed_distance >= 0.0) return;
-        const Vec2 f = sys.contact_law().force(-g.signed_distance) * g.normal;
-        fx[p.i] -= f.x();
-        fy[p.i] -= f.y();
-        torque[p.i] -= cross(g.contact_point - pi.centre, f);
-        if (!wall) {
-          fx[p.j] += f.x();
-          fy[p.j] += f.y();
-          torque[p.j] += cross(g.contact_point - pj.centre, f);
-        }
-      });
-  double scale = 0.0, torque_scale = 0.0;
-  for (std::int32_t i = 0; i < n; ++i) {
-    scale = std::max(scale, std::abs(fx[i]));
-    torque_scale = std::max(torque_scale, std::abs(torque[i]));
-  }
-  ASSERT_GT(scale, 0.0);
-  if (TypeParam::has_orientation) {
-    ASSERT_GT(torque_scale, 0.0);
-  }
-  for (std::int32_t i = 0; i < n; ++i) {
-    EXPECT_NEAR(sys.contact_forces().fx()[i], fx[i], 1e-9 * scale) << i;
-    EXPECT_NEAR(sys.contact_forces().fy()[i], fy[i], 1e-9 * scale) << i;
-    if (TypeParam::has_orientation)
-      EXPECT_NEAR(sys.contact_forces().torque()[i], torque[i], 1e-9 * torque_scale) << i;
-    else
-      EXPECT_EQ(sys.contact_forces().torque()[i], 0.0) << i;
-  }
-}
-
 template <class T>
 class ReachLoop : public ::testing::Test {};
 using ReachLoopShapes = ::testing::Types<Disc, Spherocylinder, Ellipse>;
@@ -199,11 +149,13 @@ double width(const Disc& d) { return d.diameter; }
 double width(const Ellipse& e) { return std::min(e.a, e.b); }
 double width(const Spherocylinder& s) { return s.b; }
 
-TYPED_TEST(ReachLoop, EveryParticlesForceAndTorqueIsTheBruteForceSumOverAllBodies) {
-  // The pair loop skips pairs by the reach test and, for ellipses and spherocylinders, by a
-  // separation certificate, branching or gathered: whatever it skips must be apart. Oracle:
-  // every flowing pair and every particle-wall pair of the scene (nearest periodic image), each
-  // by contact() and the contact law, force -f n on i and the torque of the contact point.
+TYPED_TEST(PairLoop, EveryParticlesForceAndTorqueIsTheSumOfContactCallsOverAllBodies) {
+  // The host's shortcuts change no force: the reach test, the separation certificates (warm
+  // start for ellipses, axes for spherocylinders), the inline disc-disc closed form and the
+  // overlap-only calls, in the branching and the gathered loop, and the deferred contributions
+  // of two threads really land. Oracle: every flowing pair and every particle-wall pair of the
+  // scene (nearest periodic image, not the neighbour list), each by contact() and the contact
+  // law, force -f n on i and the torque of the contact point.
   auto sim = dense_scene<TypeParam>(Control::stress);
   sim.advance_to(0.05);
   const auto& x = sim.state();
@@ -253,23 +205,30 @@ TYPED_TEST(ReachLoop, EveryParticlesForceAndTorqueIsTheBruteForceSumOverAllBodie
       }
     }
   }
-  for (bool gather : {false, true}) {
+  for (const auto& [threads, gather] : {std::pair{1, false}, {1, true}, {2, false}, {2, true}}) {
     auto sys = sim.system();
+    sys.set_threads(threads, 0);
     sys.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
     sys.force_rebuild(x);
     state_type dxdt(x.size());
     sys.evaluate(x, dxdt, 0.0);
     const auto& forces = sys.contact_forces();
-    int loaded = 0;
+    int loaded = 0, twisted = 0;
     for (std::int32_t i = 0; i < N; ++i) {
       const auto k = static_cast<std::size_t>(i);
-      EXPECT_NEAR(forces.fx()[k], fx[k], f_size[k]) << "particle " << i << ", gather " << gather;
-      EXPECT_NEAR(forces.fy()[k], fy[k], f_size[k]) << "particle " << i << ", gather " << gather;
-      EXPECT_NEAR(forces.torque()[k], tq[k], t_size[k])
-          << "particle " << i << ", gather " << gather;
+      EXPECT_NEAR(forces.fx()[k], fx[k], f_size[k])
+          << "particle " << i << ", " << threads << " threads, gather " << gather;
+      EXPECT_NEAR(forces.fy()[k], fy[k], f_size[k])
+          << "particle " << i << ", " << threads << " threads, gather " << gather;
+      EXPECT_NEAR(forces.torque()[k], tq[k], t_size[k])  // exactly 0 for discs
+          << "particle " << i << ", " << threads << " threads, gather " << gather;
       loaded += fx[k] != 0.0 || fy[k] != 0.0;
+      twisted += tq[k] != 0.0;
     }
     EXPECT_GT(loaded, N / 2) << "too few particles in contact: the oracle is nearly vacuous";
+    if (TypeParam::has_orientation) {
+      EXPECT_GT(twisted, N / 2) << "too few torques: the torque check is nearly vacuous";
+    }
   }
 }
 

@@ -181,7 +181,7 @@ class ContactForceField {
   /// and are then added in pair order, as the scalar loop adds them. Wall pairs join the batch
   /// when the walls are ellipses too.
   static constexpr bool batched_pairs = std::same_as<Shape, Ellipse>;
-  /// Spherocylinder pairs within reach are also tested by the axes certificate when gathered.
+  /// Spherocylinder pairs within reach are also tested by the axes certificate (both loops).
   static constexpr bool axes_certificate = std::same_as<Shape, Spherocylinder>;
   static constexpr bool batched_walls = batched_pairs && std::same_as<wall_shape_type, Ellipse>;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
@@ -808,16 +808,13 @@ class ContactForceField {
   }
 
   /// Spherocylinder pairs: whether the certificate along the two bodies' axes and normals proves
-  /// pair c apart (geometry/separation_certificate.hpp); wall pairs are not tested.
+  /// pair c apart (geometry/separation_certificate.hpp); wall pairs are not tested (a wall body's
+  /// ranked record holds its pose, not its shape).
   [[gnu::always_inline]] bool axes_certified_apart(const PairStart& c) const {
     if constexpr (axes_certificate) {
       const RankedBody& a = body_[c.slot.a];
-      const RankedBody& b = body_[std::min(c.slot.b, n_ - 1)];  // a wall pair reads a body, unused
-      Pose pose_b;
-      pose_b.centre = Vec2{b.centre().x() - c.shift, b.centre().y()};
-      pose_b.axis = b.pose().axis;
-      return c.slot.b < n_ &&
-             separation::axes_certified_apart(a.shape(), a.pose(), b.shape(), pose_b);
+      return c.slot.b < n_ && separation::axes_certified_apart(
+                                  a.shape(), a.pose(), body_[c.slot.b].shape(), image_pose(c));
     } else {
       return false;
     }

@@ -10,7 +10,8 @@
 // a stored normal that is unit to a few ulp cannot turn a touching pair into a certified one.
 // Only pairs whose exact contact needs the iterative solver (any pair with an ellipse) use it;
 // for the closed forms (discs, spherocylinders) worthwhile<SI, SJ> is false and the check
-// compiles away.
+// compiles away. Spherocylinder pairs have their own, axes_certified_apart (no warm start, no
+// sqrt), which spares the force host their segment problem for most pairs within reach apart.
 #pragma once
 
 #include <cmath>
