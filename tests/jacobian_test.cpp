@@ -407,5 +407,45 @@ TEST(BackwardEulerJacobian, AMatrixGivenThePatternMemorySolvesBitForBitAsTheOrig
   EXPECT_THROW(fresh.restore_pattern(bad), std::runtime_error);
 }
 
+TEST(SimplicialLdltSolver, FactorsAndSolvesBitForBitAsEigensOwnOrderedLdlt) {
+  // Oracle: Eigen::SimplicialLDLT<Lower> with its own AMD ordering on the same matrices (the
+  // solver orders, permutes and solves itself, with the same operations). Newton matrices of the
+  // packing's contacts at three states (three patterns), several right-hand sides, and an
+  // indefinite one (the geometric stiffness with a tiny drag term).
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  const state_type z0 = packing_state();
+  const WallCoupling wc = sys.wall_coupling(z0);
+  int indefinite = 0;
+  for (int s = 0; s < 3; ++s) {
+    state_type z = z0;
+    for (std::size_t k = 0; k < z.size(); ++k) z[k] *= 1.0 + 1e-3 * s;  // other contacts
+    for (const double h : {0.05, 1e6}) {
+      BackwardEulerMatrix<> M;
+      M.assemble(sys, z, h, 0.0, true, wc);
+      const NewtonSparseMatrix& A = M.matrix();
+      SimplicialLdltSolver mine;
+      mine.analyze(A);
+      Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower> eigen;
+      eigen.analyzePattern(A);
+      const bool ok = mine.factorize(A);
+      eigen.factorize(A);
+      ASSERT_EQ(eigen.info(), Eigen::Success);
+      ASSERT_EQ(ok, eigen.vectorD().minCoeff() > 0.0) << "state " << s << ", h " << h;
+      indefinite += !ok;
+      for (int r = 0; r < 3; ++r) {
+        Eigen::VectorXd b(A.rows()), x;
+        for (Eigen::Index k = 0; k < b.size(); ++k)
+          b[k] = std::cos(0.7 * static_cast<double>(k) + r) * (1.0 + k % 3);
+        ASSERT_TRUE(mine.solve(b, x));
+        const Eigen::VectorXd y = eigen.solve(b);
+        for (Eigen::Index k = 0; k < b.size(); ++k)
+          ASSERT_EQ(x[k], y[k]) << "state " << s << ", h " << h << ", entry " << k;
+      }
+    }
+  }
+  EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
+}
+
 }  // namespace
 }  // namespace shearjam

@@ -20,6 +20,7 @@
 #include <concepts>
 #include <memory>
 #include <string_view>
+#include <vector>
 
 namespace shearjam {
 
@@ -80,15 +81,64 @@ class SimplicialSolverBase {
 };
 }  // namespace detail
 
-/// Sparse LDL^T (Eigen::SimplicialLDLT, AMD ordering). Positive definite <=> every D > 0.
-class SimplicialLdltSolver
-    : public detail::SimplicialSolverBase<Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower>> {
+/// Sparse LDL^T with the AMD ordering, permuted by this class instead of by Eigen. Eigen's
+/// SimplicialLDLT<Lower, AMDOrdering> copies A into P A P^T (its upper triangle) at every
+/// factorisation, the index work of permute_symm_to_symm and an allocation each time (3 % of the
+/// paper's scene, docs/performance.md). Here analyze() orders the pattern as Eigen does (AMD on
+/// the symmetric pattern, P = Pinv^-1) and records, for each stored entry of P A P^T, the entry
+/// of A it copies; factorize() copies the values (one gather) and factorises with the natural
+/// ordering on the upper triangle, which Eigen takes without a copy; solve() applies P before
+/// and P^-1 after the triangular solves, as Eigen's solve does. The same operations in the same
+/// order as Eigen::SimplicialLDLT<NewtonSparseMatrix, Lower> (AMD): the factors and every
+/// solution to the bit (tests/jacobian_test.cpp). Positive definite <=> every D > 0.
+class SimplicialLdltSolver {
  public:
   static constexpr std::string_view name = "ldlt";
+  void analyze(const NewtonSparseMatrix& A) {
+    {
+      NewtonSparseMatrix full;
+      full = A.selfadjointView<Eigen::Lower>();
+      Eigen::AMDOrdering<int> amd;
+      amd(full, inverse_order_);
+    }
+    order_ = inverse_order_.inverse();
+    // P A P^T of a matrix holding each stored entry's index: where every value comes from
+    // (indices below 2^53 are exact doubles).
+    NewtonSparseMatrix index = A;
+    for (Eigen::Index k = 0; k < index.nonZeros(); ++k)
+      index.valuePtr()[k] = static_cast<double>(k);
+    ordered_.resize(A.rows(), A.cols());
+    ordered_.selfadjointView<Eigen::Upper>() =
+        index.selfadjointView<Eigen::Lower>().twistedBy(order_);
+    source_.resize(static_cast<std::size_t>(ordered_.nonZeros()));
+    for (std::size_t q = 0; q < source_.size(); ++q)
+      source_[q] = static_cast<int>(ordered_.valuePtr()[q]);
+    s_->analyzePattern(ordered_);
+    s_.analysed = true;
+  }
+  bool analysed() const { return s_.analysed; }
   bool factorize(const NewtonSparseMatrix& A) {
-    s_->factorize(A);
+    const double* from = A.valuePtr();
+    double* to = ordered_.valuePtr();
+    for (std::size_t q = 0; q < source_.size(); ++q) to[q] = from[source_[q]];
+    s_->factorize(ordered_);
     return s_->info() == Eigen::Success && s_->vectorD().minCoeff() > 0.0;
   }
+  bool solve(const Eigen::VectorXd& b, Eigen::VectorXd& x) const {
+    ordered_rhs_ = order_ * b;
+    x = inverse_order_ * s_->solve(ordered_rhs_);
+    return true;
+  }
+
+ private:
+  using Ordering = Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int>;
+  detail::FreshOnCopy<
+      Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Upper, Eigen::NaturalOrdering<int>>>
+      s_;
+  Ordering order_, inverse_order_;  // P (new index of each entry) and P^-1, as Eigen's m_P, m_Pinv
+  NewtonSparseMatrix ordered_;      // the upper triangle of P A P^T
+  std::vector<int> source_;         // ordered_'s q-th stored value is A's source_[q]-th
+  mutable Eigen::VectorXd ordered_rhs_;
 };
 
 /// Sparse Cholesky LL^T (Eigen::SimplicialLLT, AMD ordering); fails on a non-positive pivot.
