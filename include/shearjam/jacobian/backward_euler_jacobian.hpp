@@ -75,14 +75,16 @@ class BackwardEulerMatrix {
     } else if (!solver_.analysed()) {
       build_pattern(sys);  // a copy or a recalled pattern: the same pattern, the same ordering
     }
-    std::fill(A_.valuePtr(), A_.valuePtr() + A_.nonZeros(), 0.0);
+    double* const value = A_.valuePtr();
+    std::fill(value, value + A_.nonZeros(), 0.0);
     coupled_ = wc.x_top_free();
     u_.setZero(static_cast<Eigen::Index>(n));
     k_.setZero(static_cast<Eigen::Index>(n));
     for (std::int32_t i = 0; i < N; ++i) {
       const DragTerms d = sys.drag_terms(i, z, gammadot);
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b <= a; ++b) at(3 * i + a, 3 * i + b) += d.D(a, b) / h;
+      const std::array<int, 6>& slot = block_slots_[static_cast<std::size_t>(i)];
+      for (int a = 0, e = 0; a < 3; ++a)
+        for (int b = 0; b <= a; ++b) value[slot[e++]] += d.D(a, b) / h;
       if (coupled_) u_.segment<3>(3 * i) = d.D * d.dw_dgammadot / wc.eta_L;
     }
     if (wc.has_walls) {
@@ -92,13 +94,14 @@ class BackwardEulerMatrix {
     }
     const int w = 3 * N;
     for (const PairStiffness& p : contacts_) {
+      const std::array<int, 36>& slot = pair_slots(p);
       for (int a = 0; a < 6; ++a) {
         const int da = p.dof[a];
         if (da < 0 || !free_[da]) continue;
         for (int b = 0; b < 6; ++b) {
           const int db = p.dof[b];
           if (db < 0 || !free_[db]) continue;
-          if (da >= db) at(da, db) += p.K(a, b);
+          if (da >= db) value[slot[6 * a + b]] += p.K(a, b);
           if (coupled_ && da == w) k_[db] += p.K(a, b);
         }
       }
@@ -219,19 +222,54 @@ class BackwardEulerMatrix {
     A_.resize(static_cast<int>(n), static_cast<int>(n));
     A_.setFromTriplets(triplets_.begin(), triplets_.end());
     A_.makeCompressed();
+    // Where assemble() adds each entry: the particles' diagonal blocks (lower triangle, row by
+    // row) and every pattern pair's 6 x 6 block in its state entries (-1: not stored).
+    block_slots_.resize(static_cast<std::size_t>(N));
+    for (int i = 0; i < N; ++i)
+      for (int a = 0, e = 0; a < 3; ++a)
+        for (int b = 0; b <= a; ++b)
+          block_slots_[static_cast<std::size_t>(i)][e++] = offset(3 * i + a, 3 * i + b);
+    pattern_dofs_.clear();
+    pattern_slots_.clear();
+    for (const auto& [i, j] : pattern_set_) {
+      const std::array<std::int32_t, 6> d = sys.pair_dofs(i, j);
+      std::array<int, 36> slot;
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b < 6; ++b)
+          slot[6 * a + b] =
+              d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b]
+                  ? offset(d[a], d[b])
+                  : -1;
+      pattern_dofs_.push_back(d);
+      pattern_slots_.push_back(slot);
+    }
     solver_.analyze(A_);
     ++pattern_builds_;
   }
 
-  /// The stored entry (r, c), r >= c; every entry a contact fills is in the pattern.
-  double& at(int r, int c) {
+  /// The entry offsets of touching pair p's block: those of its pair in the pattern (which
+  /// covers every touching pair), its state entries checked against the pattern's.
+  const std::array<int, 36>& pair_slots(const PairStiffness& p) const {
+    const std::pair<std::int32_t, std::int32_t> key{p.i, p.j};
+    const auto it = std::lower_bound(pattern_set_.begin(), pattern_set_.end(), key);
+    const auto q = static_cast<std::size_t>(it - pattern_set_.begin());
+    if (it == pattern_set_.end() || *it != key || pattern_dofs_[q] != p.dof)
+      throw std::logic_error("BackwardEulerMatrix: a contact outside the pattern");
+    return pattern_slots_[q];
+  }
+
+  /// The offset in A_'s values of the stored entry (r, c), r >= c.
+  int offset(int r, int c) const {
     const int* rows = A_.innerIndexPtr();
     const int b = A_.outerIndexPtr()[c], e = A_.outerIndexPtr()[c + 1];
     const int* p = std::lower_bound(rows + b, rows + e, r);
     if (p == rows + e || *p != r)
       throw std::logic_error("BackwardEulerMatrix: entry outside the neighbour-list pattern");
-    return A_.valuePtr()[p - rows];
+    return static_cast<int>(p - rows);
   }
+
+  /// The stored entry (r, c), r >= c (the wall entries; the blocks use their stored offsets).
+  double& at(int r, int c) { return A_.valuePtr()[offset(r, c)]; }
 
   SparseMatrix A_;
   LinearSolver solver_;  // a copy starts afresh (not analysed): the pattern is rebuilt
@@ -242,6 +280,11 @@ class BackwardEulerMatrix {
   std::vector<PairStiffness> contacts_;
   std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_;
   std::vector<Eigen::Triplet<double, int>> triplets_;
+  // Per pattern: each particle's diagonal-block offsets, each pattern pair's state entries and
+  // block offsets (build_pattern).
+  std::vector<std::array<int, 6>> block_slots_;
+  std::vector<std::array<std::int32_t, 6>> pattern_dofs_;
+  std::vector<std::array<int, 36>> pattern_slots_;
   std::size_t size_ = 0;
   long pattern_builds_ = 0;
 };
