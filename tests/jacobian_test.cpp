@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <map>
 #include <random>
 #include <shearjam/jacobian/backward_euler_jacobian.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
@@ -226,6 +227,58 @@ TEST(SystemStiffness, AssembledStiffnessIsMinusTheDerivativeOfTheForcesIncluding
   for (Eigen::Index r = 0; r < m; ++r)
     for (Eigen::Index c = 0; c < m; ++c)
       ASSERT_NEAR(K(r, c), fd(r, c), 1e-5 * scale) << "entry (" << r << ", " << c << ")";
+}
+
+TEST(SystemStiffness, HoldsExactlyThePairsThatOverlapByABruteForceSearch) {
+  // Oracle: contact() without a warm start (the solver's global path) on every pair of bodies,
+  // nearest periodic image, particles and wall bodies alike. The state is moved off the one the
+  // warm starts were made at, so that the separation certificate (which contact_stiffness uses
+  // to skip pairs) works with stale normals; it must still skip only pairs that are apart.
+  System sys = packing();
+  state_type x = packing_state();
+  state_type v(x.size());
+  sys.evaluate(x, v, 0.0);  // warm starts at x
+  const std::int32_t n = sys.particle_count();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 2e-3);
+  for (std::int32_t i = 0; i < 3 * n; ++i) x[static_cast<std::size_t>(i)] += noise(rng);
+  std::vector<PairStiffness> pairs;
+  sys.contact_stiffness(x, true, pairs);
+  const auto& shapes = sys.particles().shape;
+  const double L = sys.boundary().length();
+  auto pose = [&](std::int32_t i) { return Pose({x[3 * i], x[3 * i + 1]}, x[3 * i + 2]); };
+  std::map<std::pair<std::int32_t, std::int32_t>, double> overlapping;  // pair -> overlap
+  for (std::int32_t i = 0; i < n; ++i) {
+    for (std::int32_t j = i + 1; j < n; ++j) {
+      Pose pj = pose(j);
+      pj.centre.x() -= L * std::round((pj.centre.x() - x[3 * i]) / L);
+      const ContactGeometry g = contact(shapes[i], pose(i), shapes[j], pj);
+      if (g.signed_distance < 0.0) overlapping[{i, j}] = -g.signed_distance;
+    }
+    for (std::int32_t w = 0; w < sys.wall_count(); ++w) {
+      Pose pw = sys.wall_pose(x, w);
+      pw.centre.x() -= L * std::round((pw.centre.x() - x[3 * i]) / L);
+      const ContactGeometry g = contact(shapes[i], pose(i), sys.wall_shape(w), pw);
+      if (g.signed_distance < 0.0) overlapping[{i, n + w}] = -g.signed_distance;
+    }
+  }
+  ASSERT_GT(overlapping.size(), static_cast<std::size_t>(2 * n)) << "too few contacts";
+  ASSERT_EQ(pairs.size(), overlapping.size());
+  for (const PairStiffness& p : pairs) {
+    const auto it = overlapping.find({p.i, p.j});
+    ASSERT_NE(it, overlapping.end()) << "pair " << p.i << ", " << p.j << " does not overlap";
+    EXPECT_NEAR(p.overlap, it->second, 1e-12) << "pair " << p.i << ", " << p.j;
+  }
+  // Non-vacuity: the certificate proves many listed pairs within reach apart at this state.
+  int certified = 0;
+  for (const NeighbourPair& pair : sys.neighbours().pairs()) {
+    if (pair.j >= n) continue;
+    Pose pj = pose(pair.j);
+    pj.centre.x() -= L * std::round((pj.centre.x() - x[3 * pair.i]) / L);
+    certified +=
+        separation::certified_apart(shapes[pair.i], pose(pair.i), shapes[pair.j], pj, pair.warm);
+  }
+  EXPECT_GT(certified, n / 2);
 }
 
 // ---- the backward Euler Jacobian

@@ -24,6 +24,7 @@
 #include <shearjam/core/particles.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
+#include <shearjam/geometry/separation_certificate.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
 #include <shearjam/jacobian/drag_jacobian.hpp>
 #include <shearjam/jacobian/wall_coupling.hpp>
@@ -240,6 +241,7 @@ class OverdampedSystem {
       forces_.visit_pairs(particles_.shape, x, 0.0,
                           [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j,
                               const Pose& pose_j, bool /*wall*/) {
+                            if (certified_apart(pair, pose_i, shape_j, pose_j)) return;
                             WarmStart warm = pair.warm;
                             const Shape& shape_i = particles_.shape[pair.i];
                             add(pair, pose_i, shape_j, pose_j,
@@ -308,9 +310,24 @@ class OverdampedSystem {
   std::int32_t bottom_wall_count() const { return forces_.bottom_wall_count(); }
 
  private:
-  /// contact_stiffness for ellipse particles: the pairs in reach gathered, their ellipse-ellipse
-  /// contacts made in one contact_batch call (geometry/ellipse_pair_batch.hpp: the scalar
-  /// results bit for bit) on copies of the warm starts, then add(...) for each in pair order.
+  /// Whether the separation certificate proves a pair apart along its warm-start normal, where
+  /// it is worthwhile (a pair with an ellipse): such a pair's contact() is apart (the force host
+  /// skips the same pairs), so contact_stiffness spares its solve; it adds nothing either way.
+  template <class SJ>
+  bool certified_apart(const NeighbourPair& pair, const Pose& pose_i, const SJ& shape_j,
+                       const Pose& pose_j) const {
+    if constexpr (separation::worthwhile<Shape, SJ>) {
+      return separation::certified_apart(particles_.shape[pair.i], pose_i, shape_j, pose_j,
+                                         pair.warm);
+    } else {
+      return false;
+    }
+  }
+
+  /// contact_stiffness for ellipse particles: the pairs in reach and not certified apart gathered,
+  /// their ellipse-ellipse contacts made in one contact_batch call
+  /// (geometry/ellipse_pair_batch.hpp: the scalar results bit for bit) on copies of the warm
+  /// starts, then add(...) for each in pair order.
   template <class Add>
   void stiffness_batch(const state_type& x, Add&& add) {
     using Field = ContactForceField<Shape, Law, Boundary>;
@@ -324,6 +341,7 @@ class OverdampedSystem {
         [&](NeighbourPair& pair, const Pose& pose_i, const auto& shape_j, const Pose& pose_j,
             bool /*wall*/) {
           using SJ = std::decay_t<decltype(shape_j)>;
+          if (certified_apart(pair, pose_i, shape_j, pose_j)) return;
           if constexpr (std::same_as<SJ, Ellipse>) {
             b.pairs.push_back({&pair, static_cast<std::int32_t>(b.jobs.size())});
             b.jobs.push_back({&particles_.shape[pair.i], &pose_i, &shape_j, pose_j, nullptr});
