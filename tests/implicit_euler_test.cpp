@@ -305,6 +305,24 @@ TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
   EXPECT_LT(a.newton_iterations, b.newton_iterations) << "fewer factorisations with reuse";
 }
 
+TEST(ImplicitEuler, APatternWithSlackTakesTheStepsOfTheTouchingPairsPatternToItsTolerance) {
+  // Keeping pairs that came apart in the Newton matrix's pattern (pattern_slack) adds zeros to
+  // A, which changes only the ordering and so the round-off: the converged steps agree to about
+  // abs_tol each, and fewer patterns are made.
+  const Driving d{Control::stress, 0.0, 0.0, 0.5};
+  IntegratorSettings tight = implicit_settings();
+  tight.pattern_slack = 0.0;
+  IntegratorSettings slack = implicit_settings();
+  slack.pattern_slack = 0.5;
+  auto ref = from_packing<ImplicitEuler>(d, tight);
+  auto sim = from_packing<ImplicitEuler>(d, slack);
+  expect_same_steps_to_newton_tolerance(ref, sim, packing().t + 2.0);
+  EXPECT_LT(sim.stepping().stats().patterns, ref.stepping().stats().patterns);
+  IntegratorSettings bad = implicit_settings();
+  bad.pattern_slack = -1.0;
+  EXPECT_THROW(implicit_euler_stepper<>{bad}, std::invalid_argument);
+}
+
 /// Every linear solver for the Newton matrix (jacobian/linear_solvers.hpp).
 template <class S>
 class ImplicitEulerLinearSolver : public ::testing::Test {};

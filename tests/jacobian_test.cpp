@@ -9,6 +9,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <set>
 #include <shearjam/jacobian/backward_euler_jacobian.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
 #include <shearjam/jacobian/overlap_derivatives.hpp>
@@ -421,6 +422,69 @@ TEST(BackwardEulerJacobian, ThePatternHoldsTheTouchingPairsOnlyAndIsMadeAgainFor
   M.assemble(sys, z, 0.05, 0.0, true, wc);
   EXPECT_EQ(M.pattern_builds(), 2);
   EXPECT_TRUE(touching(M, i, j));
+}
+
+TEST(BackwardEulerJacobian, ANewPatternKeepsTheLastOnesPairsWhileWithinTheSlack) {
+  // Pattern P1 = the contacts C0 of z; at `apart` fewer pairs touch (P1 is kept); then a pair
+  // that touched at neither is brought into contact (contacts C2): the new pattern is C0 u C2
+  // while |C0 u C2| <= (1 + slack) |C2|, else C2 alone.
+  using Pairs = std::set<std::pair<std::int64_t, std::int64_t>>;
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  const state_type z = packing_state();
+  const std::int32_t n = sys.particle_count();
+  const WallCoupling wc = sys.wall_coupling(z);
+  auto pattern_pairs = [](const BackwardEulerMatrix<>& M) {
+    const std::vector<std::int64_t> m = M.pattern_memory();  // size, |fixed|, |pairs|, ...
+    Pairs p;
+    for (std::size_t k = 3 + static_cast<std::size_t>(m[1]); k + 1 < m.size(); k += 2)
+      p.insert({m[k], m[k + 1]});
+    EXPECT_EQ(p.size(), static_cast<std::size_t>(m[2]));
+    return p;
+  };
+  auto contact_pairs = [](const BackwardEulerMatrix<>& M) {
+    Pairs p;
+    for (const PairStiffness& c : M.contacts()) p.insert({c.i, c.j});
+    return p;
+  };
+  state_type apart = z;
+  for (std::int32_t i = 0; i < n; ++i) apart[3 * i] *= 1.002;
+  BackwardEulerMatrix<> probe;
+  probe.assemble(sys, z, 0.05, 0.0, true, wc);
+  const Pairs c0 = contact_pairs(probe);
+  probe.assemble(sys, apart, 0.05, 0.0, true, wc);
+  const Pairs c1 = contact_pairs(probe);
+  ASSERT_LT(c1.size(), c0.size());
+  const NeighbourPair* fresh = nullptr;
+  for (const NeighbourPair& p : sys.neighbours().pairs())
+    if (p.j < n && !c0.count({p.i, p.j}) && !c1.count({p.i, p.j})) {
+      fresh = &p;
+      break;
+    }
+  ASSERT_NE(fresh, nullptr);
+  state_type closer = apart;
+  const std::int32_t i = fresh->i, j = fresh->j;
+  closer[3 * j] = closer[3 * i] + 0.5 * (closer[3 * j] - closer[3 * i]);
+  closer[3 * j + 1] = closer[3 * i + 1] + 0.5 * (closer[3 * j + 1] - closer[3 * i + 1]);
+  probe.assemble(sys, closer, 0.05, 0.0, true, wc);
+  const Pairs c2 = contact_pairs(probe);
+  ASSERT_TRUE(c2.count({i, j}));
+  Pairs both = c0;
+  both.insert(c2.begin(), c2.end());
+  ASSERT_GT(both.size(), c2.size()) << "some pairs of C0 must have come apart";
+  const double ratio = static_cast<double>(both.size()) / static_cast<double>(c2.size()) - 1.0;
+  for (const double slack : {0.0, ratio * (1.0 - 1e-6), ratio * (1.0 + 1e-9), 10.0}) {
+    BackwardEulerMatrix<> M(slack);
+    M.assemble(sys, z, 0.05, 0.0, true, wc);
+    EXPECT_EQ(pattern_pairs(M), c0);
+    M.assemble(sys, apart, 0.05, 0.0, true, wc);
+    EXPECT_EQ(M.pattern_builds(), 1);
+    M.assemble(sys, closer, 0.05, 0.0, true, wc);
+    EXPECT_EQ(M.pattern_builds(), 2);
+    EXPECT_EQ(pattern_pairs(M), slack >= ratio ? both : c2) << "slack " << slack;
+  }
+  EXPECT_THROW(BackwardEulerMatrix<>(-0.1), std::invalid_argument);
+  EXPECT_THROW(BackwardEulerMatrix<>(std::nan("")), std::invalid_argument);
 }
 
 TEST(BackwardEulerJacobian, AMatrixGivenThePatternMemorySolvesBitForBitAsTheOriginal) {

@@ -30,6 +30,10 @@ struct IntegratorSettings {
   // Later Newton iterations of a step solve with the step's last factorisation (chord) while
   // the corrections shrink by at least half per iteration; false: factorise every iteration.
   bool reuse_factorization = true;
+  // A new Newton-matrix pattern keeps the last one's pairs (those that came apart too) while
+  // they are at most this fraction more than the touching pairs (jacobian/
+  // backward_euler_jacobian.hpp); 0: the touching pairs alone.
+  double pattern_slack = 0.1;
 };
 
 /// The stepper could not make progress (step size underflow or endless rejections).

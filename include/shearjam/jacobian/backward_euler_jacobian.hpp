@@ -9,9 +9,10 @@
 //   u k^T: the stress-control coupling (rank one; zero under rate and pressure control)
 //   N: the orientation dependence of D and the derivatives of the affine velocity (non-symmetric,
 //      relative size strain per step; drag_block() of drag_jacobian.hpp has them).
-// This class assembles A (lower triangle) on the sparsity pattern of the touching pairs (made
-// again, with its ordering and symbolic analysis, only when the set of touching pairs changes;
-// the pairs of the neighbour list that do not touch would only add fill), factorises it with the
+// This class assembles A (lower triangle) on a sparsity pattern that covers the touching pairs
+// (made again, with its ordering and symbolic analysis, only when a contact forms outside it,
+// then with the last pattern's pairs kept within a slack: make_pattern_set; the pairs of the
+// neighbour list that do not touch would only add fill), factorises it with the
 // LinearSolver policy (linear_solvers.hpp; default SimplicialLDLT, chosen by measurement), and
 // solves (A + u k^T) x = b by Sherman-Morrison with two solves against the
 // one factorisation; N stays in the residual.
@@ -24,6 +25,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <iterator>
 #include <memory>
 #include <shearjam/core/state.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
@@ -41,6 +43,13 @@ class BackwardEulerMatrix {
  public:
   using SparseMatrix = NewtonSparseMatrix;
   using linear_solver = LinearSolver;
+
+  /// pattern_slack >= 0: how many more pairs than are touching a new pattern may hold, as a
+  /// fraction of the touching ones (make_pattern_set); 0 makes it of the touching pairs alone.
+  explicit BackwardEulerMatrix(double pattern_slack = 0.0) : pattern_slack_(pattern_slack) {
+    if (!(pattern_slack >= 0.0))
+      throw std::invalid_argument("BackwardEulerMatrix: pattern_slack must be >= 0");
+  }
 
   /// Which state entries are unknowns of the step.
   static std::vector<char> free_entries(std::size_t size, const WallCoupling& wc) {
@@ -63,12 +72,12 @@ class BackwardEulerMatrix {
     sys.contact_stiffness(z, geometric, contacts_);
     make_contact_set();
     // The pattern is kept while it covers every touching pair (pairs that came apart stay in it
-    // as zeros); otherwise it is made again for the touching pairs of now.
+    // as zeros); otherwise it is made again (make_pattern_set).
     const bool covers = n == size_ && free_ == pattern_free_ &&
                         std::includes(pattern_set_.begin(), pattern_set_.end(),
                                       contact_set_.begin(), contact_set_.end());
     if (!covers) {
-      pattern_set_ = contact_set_;
+      make_pattern_set(n);
       size_ = n;
       pattern_free_ = free_;
       build_pattern(sys);
@@ -193,6 +202,26 @@ class BackwardEulerMatrix {
   Eigen::Index nonzeros() const { return A_.nonZeros(); }
 
  private:
+  /// The pairs of a new pattern, made when a contact formed outside the last one (or the state's
+  /// layout changed): the last pattern's pairs and the touching ones, while they number at most
+  /// (1 + pattern_slack) times the touching pairs, else the touching pairs alone. Keeping the
+  /// pairs that came apart covers those that touch again soon (a contact relaxing towards zero
+  /// overlap flickers between iterates), so fewer patterns (ordering and symbolic analysis) are
+  /// made, for a little fill; the bound keeps the fill from growing without end.
+  void make_pattern_set(std::size_t n) {
+    if (pattern_slack_ > 0.0 && n == size_ && free_ == pattern_free_) {
+      union_set_.clear();
+      std::set_union(pattern_set_.begin(), pattern_set_.end(), contact_set_.begin(),
+                     contact_set_.end(), std::back_inserter(union_set_));
+      if (static_cast<double>(union_set_.size()) <=
+          (1.0 + pattern_slack_) * static_cast<double>(contact_set_.size())) {
+        pattern_set_.swap(union_set_);
+        return;
+      }
+    }
+    pattern_set_ = contact_set_;
+  }
+
   /// The touching pairs of the last assembly as a sorted set of (i, j).
   void make_contact_set() {
     contact_set_.clear();
@@ -272,13 +301,14 @@ class BackwardEulerMatrix {
   double& at(int r, int c) { return A_.valuePtr()[offset(r, c)]; }
 
   SparseMatrix A_;
+  double pattern_slack_;
   LinearSolver solver_;  // a copy starts afresh (not analysed): the pattern is rebuilt
   Eigen::VectorXd u_, k_, w_;
   double denominator_ = 1.0;
   bool coupled_ = false;
   std::vector<char> free_, pattern_free_;
   std::vector<PairStiffness> contacts_;
-  std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_;
+  std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_, union_set_;
   std::vector<Eigen::Triplet<double, int>> triplets_;
   // Per pattern: each particle's diagonal-block offsets, each pattern pair's state entries and
   // block offsets (build_pattern).
