@@ -428,7 +428,7 @@ TEST(BackwardEulerJacobian, ANewPatternKeepsTheLastOnesPairsWhileWithinTheSlack)
   // Pattern P1 = the contacts C0 of z; at `apart` fewer pairs touch (P1 is kept); then a pair
   // that touched at neither is brought into contact (contacts C2): the new pattern is C0 u C2
   // while |C0 u C2| <= (1 + slack) |C2|, else C2 alone.
-  using Pairs = std::set<std::pair<std::int64_t, std::int64_t>>;
+  using PairSet = std::set<std::pair<std::int64_t, std::int64_t>>;
   System sys = packing();
   sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
   const state_type z = packing_state();
@@ -436,14 +436,14 @@ TEST(BackwardEulerJacobian, ANewPatternKeepsTheLastOnesPairsWhileWithinTheSlack)
   const WallCoupling wc = sys.wall_coupling(z);
   auto pattern_pairs = [](const BackwardEulerMatrix<>& M) {
     const std::vector<std::int64_t> m = M.pattern_memory();  // size, |fixed|, |pairs|, ...
-    Pairs p;
+    PairSet p;
     for (std::size_t k = 3 + static_cast<std::size_t>(m[1]); k + 1 < m.size(); k += 2)
       p.insert({m[k], m[k + 1]});
     EXPECT_EQ(p.size(), static_cast<std::size_t>(m[2]));
     return p;
   };
   auto contact_pairs = [](const BackwardEulerMatrix<>& M) {
-    Pairs p;
+    PairSet p;
     for (const PairStiffness& c : M.contacts()) p.insert({c.i, c.j});
     return p;
   };
@@ -451,9 +451,9 @@ TEST(BackwardEulerJacobian, ANewPatternKeepsTheLastOnesPairsWhileWithinTheSlack)
   for (std::int32_t i = 0; i < n; ++i) apart[3 * i] *= 1.002;
   BackwardEulerMatrix<> probe;
   probe.assemble(sys, z, 0.05, 0.0, true, wc);
-  const Pairs c0 = contact_pairs(probe);
+  const PairSet c0 = contact_pairs(probe);
   probe.assemble(sys, apart, 0.05, 0.0, true, wc);
-  const Pairs c1 = contact_pairs(probe);
+  const PairSet c1 = contact_pairs(probe);
   ASSERT_LT(c1.size(), c0.size());
   const NeighbourPair* fresh = nullptr;
   for (const NeighbourPair& p : sys.neighbours().pairs())
@@ -467,9 +467,9 @@ TEST(BackwardEulerJacobian, ANewPatternKeepsTheLastOnesPairsWhileWithinTheSlack)
   closer[3 * j] = closer[3 * i] + 0.5 * (closer[3 * j] - closer[3 * i]);
   closer[3 * j + 1] = closer[3 * i + 1] + 0.5 * (closer[3 * j + 1] - closer[3 * i + 1]);
   probe.assemble(sys, closer, 0.05, 0.0, true, wc);
-  const Pairs c2 = contact_pairs(probe);
+  const PairSet c2 = contact_pairs(probe);
   ASSERT_TRUE(c2.count({i, j}));
-  Pairs both = c0;
+  PairSet both = c0;
   both.insert(c2.begin(), c2.end());
   ASSERT_GT(both.size(), c2.size()) << "some pairs of C0 must have come apart";
   const double ratio = static_cast<double>(both.size()) / static_cast<double>(c2.size()) - 1.0;
