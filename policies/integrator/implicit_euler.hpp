@@ -124,24 +124,19 @@ class implicit_euler_stepper {
   using stepper_category = boost::numeric::odeint::controlled_stepper_tag;
   static constexpr order_type order_value = 1;
 
-  explicit implicit_euler_stepper(const IntegratorSettings& s) : s_(s), matrix_(checked(s)) {}
-
- private:
-  /// The settings' pattern_slack, the settings checked first.
-  static double checked(const IntegratorSettings& s) {
-    if (!(s.abs_tol > 0.0)) throw std::invalid_argument("implicit Euler: abs_tol must be > 0");
-    if (!(s.contact_change_target > 0.0))
+  explicit implicit_euler_stepper(const IntegratorSettings& s) : s_(s) {
+    if (!(s_.abs_tol > 0.0)) throw std::invalid_argument("implicit Euler: abs_tol must be > 0");
+    if (!(s_.contact_change_target > 0.0))
       throw std::invalid_argument("implicit Euler: contact_change_target must be > 0");
-    if (!(s.max_strain_step > 0.0))
+    if (!(s_.max_strain_step > 0.0))
       throw std::invalid_argument("implicit Euler: max_strain_step must be > 0");
-    if (s.newton_max_iterations < 1)
+    if (s_.newton_max_iterations < 1)
       throw std::invalid_argument("implicit Euler: newton_max_iterations must be >= 1");
-    if (!(s.pattern_slack >= 0.0))
+    if (!(s_.pattern_slack >= 0.0))
       throw std::invalid_argument("implicit Euler: pattern_slack must be >= 0");
-    return s.pattern_slack;
+    matrix_ = BackwardEulerMatrix<LinearSolver>(s_.pattern_slack);
   }
 
- public:
   /// Tries a step of size dt from (x, t). Success: x, t advanced, dt = the next step. Fail: x and
   /// t unchanged, dt = a smaller step to retry with (why: last_failure()).
   template <class System>

@@ -73,11 +73,11 @@ class BackwardEulerMatrix {
     make_contact_set();
     // The pattern is kept while it covers every touching pair (pairs that came apart stay in it
     // as zeros); otherwise it is made again (make_pattern_set).
-    const bool covers = n == size_ && free_ == pattern_free_ &&
-                        std::includes(pattern_set_.begin(), pattern_set_.end(),
-                                      contact_set_.begin(), contact_set_.end());
+    const bool same_layout = n == size_ && free_ == pattern_free_;
+    const bool covers = same_layout && std::includes(pattern_set_.begin(), pattern_set_.end(),
+                                                     contact_set_.begin(), contact_set_.end());
     if (!covers) {
-      make_pattern_set(n);
+      make_pattern_set(same_layout);
       size_ = n;
       pattern_free_ = free_;
       build_pattern(sys);
@@ -203,13 +203,14 @@ class BackwardEulerMatrix {
 
  private:
   /// The pairs of a new pattern, made when a contact formed outside the last one (or the state's
-  /// layout changed): the last pattern's pairs and the touching ones, while they number at most
-  /// (1 + pattern_slack) times the touching pairs, else the touching pairs alone. Keeping the
+  /// layout changed: same_layout false): the last pattern's pairs and the touching ones, while
+  /// they number at most (1 + pattern_slack) times the touching pairs, else the touching pairs
+  /// alone. Keeping the
   /// pairs that came apart covers those that touch again soon (a contact relaxing towards zero
   /// overlap flickers between iterates), so fewer patterns (ordering and symbolic analysis) are
   /// made, for a little fill; the bound keeps the fill from growing without end.
-  void make_pattern_set(std::size_t n) {
-    if (pattern_slack_ > 0.0 && n == size_ && free_ == pattern_free_) {
+  void make_pattern_set(bool same_layout) {
+    if (pattern_slack_ > 0.0 && same_layout) {
       union_set_.clear();
       std::set_union(pattern_set_.begin(), pattern_set_.end(), contact_set_.begin(),
                      contact_set_.end(), std::back_inserter(union_set_));
@@ -241,12 +242,16 @@ class BackwardEulerMatrix {
         for (int b = 0; b <= a; ++b) triplets_.emplace_back(3 * i + a, 3 * i + b, 0.0);
     for (std::size_t k = 3 * static_cast<std::size_t>(N); k < n; ++k)
       triplets_.emplace_back(static_cast<int>(k), static_cast<int>(k), 0.0);
+    // A pair's entry (a, b) is stored when both state entries exist and are free, lower triangle.
+    auto stored = [&](const std::array<std::int32_t, 6>& d, int a, int b) {
+      return d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b];
+    };
+    pattern_dofs_.clear();
     for (const auto& [i, j] : pattern_set_) {
-      const std::array<std::int32_t, 6> d = sys.pair_dofs(i, j);
+      const std::array<std::int32_t, 6>& d = pattern_dofs_.emplace_back(sys.pair_dofs(i, j));
       for (int a = 0; a < 6; ++a)
         for (int b = 0; b < 6; ++b)
-          if (d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b])
-            triplets_.emplace_back(d[a], d[b], 0.0);
+          if (stored(d, a, b)) triplets_.emplace_back(d[a], d[b], 0.0);
     }
     A_.resize(static_cast<int>(n), static_cast<int>(n));
     A_.setFromTriplets(triplets_.begin(), triplets_.end());
@@ -258,19 +263,11 @@ class BackwardEulerMatrix {
       for (int a = 0, e = 0; a < 3; ++a)
         for (int b = 0; b <= a; ++b)
           block_slots_[static_cast<std::size_t>(i)][e++] = offset(3 * i + a, 3 * i + b);
-    pattern_dofs_.clear();
     pattern_slots_.clear();
-    for (const auto& [i, j] : pattern_set_) {
-      const std::array<std::int32_t, 6> d = sys.pair_dofs(i, j);
-      std::array<int, 36> slot;
+    for (const std::array<std::int32_t, 6>& d : pattern_dofs_) {
+      std::array<int, 36>& slot = pattern_slots_.emplace_back();
       for (int a = 0; a < 6; ++a)
-        for (int b = 0; b < 6; ++b)
-          slot[6 * a + b] =
-              d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b]
-                  ? offset(d[a], d[b])
-                  : -1;
-      pattern_dofs_.push_back(d);
-      pattern_slots_.push_back(slot);
+        for (int b = 0; b < 6; ++b) slot[6 * a + b] = stored(d, a, b) ? offset(d[a], d[b]) : -1;
     }
     solver_.analyze(A_);
     ++pattern_builds_;
