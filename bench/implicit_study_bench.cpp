@@ -19,9 +19,10 @@
 // P = F_top,y / L, Z (wall contacts counted once), S2 (centre band). Means and block standard
 // errors (10 blocks) over the rows; CPU time by std::clock (this process, one thread).
 //
-// With a solver list (ldlt, llt, cg_ichol, cg_diagonal: jacobian/linear_solvers.hpp) the
-// implicit runs are repeated from the same state with each linear solver for the Newton matrix;
-// their rows are named implicit_euler:SOLVER (plain implicit_euler is ldlt, the default). A
+// With a solver list (block_ldlt, ldlt, llt, cg_ichol, cg_diagonal: jacobian/block_ldlt.hpp,
+// jacobian/linear_solvers.hpp) the implicit runs are repeated from the same state with each
+// linear solver for the Newton matrix; their rows are named implicit_euler:SOLVER (plain
+// implicit_euler is block_ldlt, the default). A
 // solver name ending in _full factorises at every Newton iteration (reuse_factorization off;
 // the default reuses a step's factorisation for its chord iterations). An explicit budget of 0
 // skips the explicit runs.
@@ -30,7 +31,7 @@
 //                                 solver_list]
 //   e.g. implicit_study_bench out.csv 100 1.0 60 1e3,1e4 1e-2,1e-3,1e-4 1e-3
 //        implicit_study_bench solvers.csv 400 0.1 0 1e3 1e-3 3e-4 ldlt,llt,cg_ichol,cg_diagonal
-//        implicit_study_bench chord.csv 900 0.05 0 1e3 1e-3 3e-4 ldlt_full,ldlt
+//        implicit_study_bench chord.csv 900 0.05 0 1e3 1e-3 3e-4 block_ldlt_full,block_ldlt
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -190,7 +191,7 @@ int main(int argc, char** argv) {
   const auto caps = parse_list(argc > 7 ? argv[7] : "3e-4");
   std::vector<std::string> solvers;
   {
-    std::stringstream in(argc > 8 ? argv[8] : "ldlt");
+    std::stringstream in(argc > 8 ? argv[8] : "block_ldlt");
     std::string item;
     while (std::getline(in, item, ',')) solvers.push_back(item);
   }
@@ -202,9 +203,9 @@ int main(int argc, char** argv) {
   };
   for (const auto& name : solvers)
     if (const std::string b = base_of(name);
-        b != "ldlt" && b != "llt" && b != "cg_ichol" && b != "cg_diagonal") {
+        b != "block_ldlt" && b != "ldlt" && b != "llt" && b != "cg_ichol" && b != "cg_diagonal") {
       std::cerr << "unknown solver '" << name
-                << "' (ldlt, llt, cg_ichol, cg_diagonal, each optionally with _full)\n";
+                << "' (block_ldlt, ldlt, llt, cg_ichol, cg_diagonal, each optionally with _full)\n";
       return 2;
     }
   std::ofstream out(argv[1]);
@@ -265,11 +266,13 @@ int main(int argc, char** argv) {
             return run(impl, J, strain, 1e9);
           };
           const Outcome oi =
-              base == "llt"           ? implicit_run.operator()<sj::SimplicialLltSolver>()
+              base == "ldlt"          ? implicit_run.operator()<sj::SimplicialLdltSolver>()
+              : base == "llt"         ? implicit_run.operator()<sj::SimplicialLltSolver>()
               : base == "cg_ichol"    ? implicit_run.operator()<sj::CgIncompleteCholeskySolver>()
               : base == "cg_diagonal" ? implicit_run.operator()<sj::CgDiagonalSolver>()
-                                      : implicit_run.operator()<sj::SimplicialLdltSolver>();
-          const std::string method = name == "ldlt" ? "implicit_euler" : "implicit_euler:" + name;
+                                      : implicit_run.operator()<sj::BlockLdltSolver>();
+          const std::string method =
+              name == "block_ldlt" ? "implicit_euler" : "implicit_euler:" + name;
           row(out, k, J, method, cap, oi);
           // The same strain window as the explicit run, for a like-for-like comparison.
           if (budget > 0.0 && oe.phi.size() < oi.phi.size())

@@ -326,7 +326,7 @@ TEST(ImplicitEuler, APatternWithSlackTakesTheStepsOfTheTouchingPairsPatternToIts
 /// Every linear solver for the Newton matrix (jacobian/linear_solvers.hpp).
 template <class S>
 class ImplicitEulerLinearSolver : public ::testing::Test {};
-using LinearSolvers = ::testing::Types<SimplicialLdltSolver, SimplicialLltSolver,
+using LinearSolvers = ::testing::Types<BlockLdltSolver, SimplicialLdltSolver, SimplicialLltSolver,
                                        CgIncompleteCholeskySolver, CgDiagonalSolver>;
 TYPED_TEST_SUITE(ImplicitEulerLinearSolver, LinearSolvers);
 

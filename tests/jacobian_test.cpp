@@ -11,6 +11,7 @@
 #include <random>
 #include <set>
 #include <shearjam/jacobian/backward_euler_jacobian.hpp>
+#include <shearjam/jacobian/block_ldlt.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
 #include <shearjam/jacobian/overlap_derivatives.hpp>
 #include <tuple>
@@ -562,6 +563,103 @@ TEST(SimplicialLdltSolver, FactorsAndSolvesBitForBitAsEigensOwnOrderedLdlt) {
     }
   }
   EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
+}
+
+/// The lower triangle of a dense symmetric matrix, stored sparsely.
+NewtonSparseMatrix lower_of(const Eigen::MatrixXd& M) {
+  const Eigen::MatrixXd L = M.triangularView<Eigen::Lower>();
+  NewtonSparseMatrix A = L.sparseView();
+  A.makeCompressed();
+  return A;
+}
+
+/// max |A x - b| / (max |A| max |x|): the backward error a stable factorisation keeps near the
+/// unit round-off.
+double relative_residual(const Eigen::MatrixXd& M, const Eigen::VectorXd& x,
+                         const Eigen::VectorXd& b) {
+  return (M * x - b).cwiseAbs().maxCoeff() / (M.cwiseAbs().maxCoeff() * x.cwiseAbs().maxCoeff());
+}
+
+TEST(BlockLdltSolver, SolvesTheNewtonMatricesToRoundOffAndRefusesExactlyTheIndefiniteOnes) {
+  // Oracles: the dense matrix's smallest eigenvalue says whether A is positive definite, and
+  // the dense residual A x - b whether x solves it. The Newton matrices of the packing's
+  // contacts at three states (three patterns; the walls' two entries make a padded last block),
+  // with a tiny drag term (h = 1e6) for indefinite ones.
+  System sys = packing();
+  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
+  const state_type z0 = packing_state();
+  const WallCoupling wc = sys.wall_coupling(z0);
+  int indefinite = 0, definite = 0;
+  for (int s = 0; s < 3; ++s) {
+    state_type z = z0;
+    for (std::size_t k = 0; k < z.size(); ++k) z[k] *= 1.0 + 1e-3 * s;  // other contacts
+    for (const double h : {0.05, 1e6}) {
+      BackwardEulerMatrix<> M;
+      M.assemble(sys, z, h, 0.0, true, wc);
+      const NewtonSparseMatrix& A = M.matrix();
+      ASSERT_EQ(A.rows() % 3, 2) << "the wall entries make a last block of 2";
+      const Eigen::MatrixXd dense = M.dense_symmetric();
+      const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues()[0];
+      BlockLdltSolver solver;
+      solver.analyze(A);
+      const bool ok = solver.factorize(A);
+      ASSERT_EQ(ok, lowest > 0.0) << "state " << s << ", h " << h << ", lowest " << lowest;
+      indefinite += !ok;
+      if (!ok) continue;
+      ++definite;
+      for (int r = 0; r < 3; ++r) {
+        Eigen::VectorXd b(A.rows()), x;
+        for (Eigen::Index k = 0; k < b.size(); ++k)
+          b[k] = std::cos(0.7 * static_cast<double>(k) + r) * (1.0 + k % 3);
+        ASSERT_TRUE(solver.solve(b, x));
+        EXPECT_LT(relative_residual(dense, x, b), 1e-14) << "state " << s << ", h " << h;
+      }
+    }
+  }
+  EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
+  EXPECT_GT(definite, 0) << "no positive definite matrix was tried";
+}
+
+TEST(BlockLdltSolver, SolvesBlockSparseMatricesOfEverySizeAndKeepsTheirFactorsSparse) {
+  // Random sparse symmetric positive definite matrices (diagonally dominant) of sizes 3m, 3m + 1
+  // and 3m + 2: a full last block and the two padded ones. Oracle: the dense residual. And a
+  // path of blocks (each coupled to the next only), which minimum degree eliminates from its
+  // ends without fill: L holds exactly the path's blocks below the diagonal.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const int n : {3, 4, 5, 30, 31, 32, 301}) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n, n);
+    for (int k = 0; k < 3 * n; ++k) {
+      const int i = static_cast<int>(rng() % n), j = static_cast<int>(rng() % n);
+      const double v = u(rng);
+      M(i, j) += v;
+      if (i != j) M(j, i) += v;
+    }
+    M.diagonal().array() += M.cwiseAbs().rowwise().sum().array() + 1.0;
+    BlockLdltSolver solver;
+    const NewtonSparseMatrix A = lower_of(M);
+    solver.analyze(A);
+    ASSERT_TRUE(solver.factorize(A)) << "n " << n;
+    const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(n, -1.0, 2.0);
+    Eigen::VectorXd x;
+    ASSERT_TRUE(solver.solve(b, x));
+    EXPECT_LT(relative_residual(M, x, b), 1e-14) << "n " << n;
+    // Positive definite with its values negated in one diagonal entry: refused.
+    Eigen::MatrixXd bad = M;
+    bad(n / 2, n / 2) = -bad(n / 2, n / 2);
+    BlockLdltSolver refused;
+    refused.analyze(lower_of(bad));
+    EXPECT_FALSE(refused.factorize(lower_of(bad))) << "n " << n;
+  }
+  // A path of 40 blocks: 39 blocks below the diagonal, none filled in.
+  Eigen::MatrixXd path = 10.0 * Eigen::MatrixXd::Identity(120, 120);
+  for (int k = 0; k + 3 < 120; ++k) path(k + 3, k) = path(k, k + 3) = 1.0;
+  BlockLdltSolver solver;
+  solver.analyze(lower_of(path));
+  EXPECT_EQ(solver.factor_blocks(), 39);
+  // A matrix that holds its upper triangle is refused with a message.
+  NewtonSparseMatrix upper = lower_of(path).transpose();
+  EXPECT_THROW(solver.analyze(upper), std::invalid_argument);
 }
 
 }  // namespace

@@ -7,7 +7,7 @@
 // Newton in force form, E(z) = D [(z - z^n)/h - v(z)] = 0 (jacobian/backward_euler_jacobian.hpp):
 // each iteration evaluates v once, assembles the symmetric part A = D/h + K (+ wall entry) on the
 // neighbour-list pattern, factorises it (the LinearSolver policy, jacobian/linear_solvers.hpp;
-// SimplicialLDLT by default, chosen by measurement), and solves (A + u k^T) dz = -E with the
+// BlockLdltSolver by default, chosen by measurement), and solves (A + u k^T) dz = -E with the
 // stress-control coupling u k^T by Sherman-Morrison. The orientation dependence of the drag and
 // the derivatives of the affine velocity stay in the residual (their size relative to D/h is the
 // strain per step). The geometric stiffness f hess(delta) is used while A stays positive
@@ -113,7 +113,7 @@ struct ImplicitEulerStats {
   }
 };
 
-template <NewtonLinearSolver LinearSolver = SimplicialLdltSolver>
+template <NewtonLinearSolver LinearSolver = BlockLdltSolver>
 class implicit_euler_stepper {
  public:
   using state_type = shearjam::state_type;
@@ -573,8 +573,8 @@ struct ImplicitEulerWith {
   using stepping = detail::ImplicitEulerStepping<LinearSolver>;
 };
 
-/// The default: SimplicialLDLT, the fastest of the solvers measured (docs/implicit.md).
-using ImplicitEuler = ImplicitEulerWith<SimplicialLdltSolver>;
+/// The default: BlockLdltSolver, the fastest of the solvers measured (docs/implicit.md, section 9).
+using ImplicitEuler = ImplicitEulerWith<BlockLdltSolver>;
 
 static_assert(IntegratorPolicy<ImplicitEuler>);
 static_assert(RemembersSteps<ImplicitEuler::stepping>);

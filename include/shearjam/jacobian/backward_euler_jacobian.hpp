@@ -12,10 +12,10 @@
 // This class assembles A (lower triangle) on a sparsity pattern that covers the touching pairs
 // (made again, with its ordering and symbolic analysis, only when a contact forms outside it,
 // then with the last pattern's pairs kept within a slack: make_pattern_set; the pairs of the
-// neighbour list that do not touch would only add fill), factorises it with the
-// LinearSolver policy (linear_solvers.hpp; default SimplicialLDLT, chosen by measurement), and
-// solves (A + u k^T) x = b by Sherman-Morrison with two solves against the
-// one factorisation; N stays in the residual.
+// neighbour list that do not touch would only add fill), factorises it with the LinearSolver
+// policy (block_ldlt.hpp, linear_solvers.hpp; default BlockLdltSolver, chosen by measurement),
+// and solves (A + u k^T) x = b by Sherman-Morrison with two solves against the one
+// factorisation; N stays in the residual.
 // Fixed entries (the wall's under rate control, H under stress control) get a unit diagonal and
 // no coupling, so their correction is zero.
 #pragma once
@@ -28,6 +28,7 @@
 #include <iterator>
 #include <memory>
 #include <shearjam/core/state.hpp>
+#include <shearjam/jacobian/block_ldlt.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
 #include <shearjam/jacobian/drag_jacobian.hpp>
 #include <shearjam/jacobian/linear_solvers.hpp>
@@ -38,7 +39,7 @@
 
 namespace shearjam {
 
-template <NewtonLinearSolver LinearSolver = SimplicialLdltSolver>
+template <NewtonLinearSolver LinearSolver = BlockLdltSolver>
 class BackwardEulerMatrix {
  public:
   using SparseMatrix = NewtonSparseMatrix;

@@ -6,8 +6,10 @@
 //   analyze(A)       once per sparsity pattern (a neighbour-list build): orderings, symbolic work
 //   factorize(A)     once per Newton iteration; false when A is not positive definite
 //   solve(b, x)      A x = b; false when not solved to the solver's tolerance
-// Which one is the default was chosen by measurement (docs/implicit.md, "Linear solver"):
-//   SimplicialLdltSolver   sparse LDL^T, AMD ordering (the default)
+// Which one is the default was chosen by measurement (docs/implicit.md, sections 5 and 9):
+//   BlockLdltSolver        sparse LDL^T in 3 x 3 particle blocks, AMD ordering of the blocks
+//                          (the default; block_ldlt.hpp)
+//   SimplicialLdltSolver   sparse LDL^T, AMD ordering (Eigen's, bit for bit)
 //   SimplicialLltSolver    sparse Cholesky LL^T, AMD ordering
 //   ConjugateGradientSolver<Preconditioner>  preconditioned CG (IncompleteCholesky or Diagonal),
 //                          relative residual 1e-10; no factorisation, so it cannot prove A
