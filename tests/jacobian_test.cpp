@@ -525,43 +525,59 @@ TEST(BackwardEulerJacobian, AMatrixGivenThePatternMemorySolvesBitForBitAsTheOrig
   EXPECT_THROW(fresh.restore_pattern(bad), std::runtime_error);
 }
 
-TEST(SimplicialLdltSolver, FactorsAndSolvesBitForBitAsEigensOwnOrderedLdlt) {
-  // Oracle: Eigen::SimplicialLDLT<Lower> with its own AMD ordering on the same matrices (the
-  // solver orders, permutes and solves itself, with the same operations). Newton matrices of the
-  // packing's contacts at three states (three patterns), several right-hand sides, and an
-  // indefinite one (the geometric stiffness with a tiny drag term).
+/// The Newton matrices of the packing's contacts at three states (three patterns) and two step
+/// sizes (h = 1e6: a tiny drag term, which the geometric stiffness makes indefinite at some
+/// states): f(M, state, h) for each.
+template <class F>
+void for_each_packing_newton_matrix(F&& f) {
   System sys = packing();
   sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
   const state_type z0 = packing_state();
   const WallCoupling wc = sys.wall_coupling(z0);
-  int indefinite = 0;
   for (int s = 0; s < 3; ++s) {
     state_type z = z0;
     for (std::size_t k = 0; k < z.size(); ++k) z[k] *= 1.0 + 1e-3 * s;  // other contacts
     for (const double h : {0.05, 1e6}) {
       BackwardEulerMatrix<> M;
       M.assemble(sys, z, h, 0.0, true, wc);
-      const NewtonSparseMatrix& A = M.matrix();
-      SimplicialLdltSolver mine;
-      mine.analyze(A);
-      Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower> eigen;
-      eigen.analyzePattern(A);
-      const bool ok = mine.factorize(A);
-      eigen.factorize(A);
-      ASSERT_EQ(eigen.info(), Eigen::Success);
-      ASSERT_EQ(ok, eigen.vectorD().minCoeff() > 0.0) << "state " << s << ", h " << h;
-      indefinite += !ok;
-      for (int r = 0; r < 3; ++r) {
-        Eigen::VectorXd b(A.rows()), x;
-        for (Eigen::Index k = 0; k < b.size(); ++k)
-          b[k] = std::cos(0.7 * static_cast<double>(k) + r) * (1.0 + k % 3);
-        ASSERT_TRUE(mine.solve(b, x));
-        const Eigen::VectorXd y = eigen.solve(b);
-        for (Eigen::Index k = 0; k < b.size(); ++k)
-          ASSERT_EQ(x[k], y[k]) << "state " << s << ", h " << h << ", entry " << k;
-      }
+      f(static_cast<const BackwardEulerMatrix<>&>(M), s, h);
     }
   }
+}
+
+/// Right-hand side r of a test solve: entries of both signs and three scales.
+Eigen::VectorXd test_rhs(Eigen::Index n, int r) {
+  Eigen::VectorXd b(n);
+  for (Eigen::Index k = 0; k < n; ++k)
+    b[k] = std::cos(0.7 * static_cast<double>(k) + r) * (1.0 + static_cast<double>(k % 3));
+  return b;
+}
+
+TEST(SimplicialLdltSolver, FactorsAndSolvesBitForBitAsEigensOwnOrderedLdlt) {
+  // Oracle: Eigen::SimplicialLDLT<Lower> with its own AMD ordering on the same matrices (the
+  // solver orders, permutes and solves itself, with the same operations), several right-hand
+  // sides, and indefinite matrices among them.
+  int indefinite = 0;
+  for_each_packing_newton_matrix([&](const BackwardEulerMatrix<>& M, int s, double h) {
+    const NewtonSparseMatrix& A = M.matrix();
+    SimplicialLdltSolver mine;
+    mine.analyze(A);
+    Eigen::SimplicialLDLT<NewtonSparseMatrix, Eigen::Lower> eigen;
+    eigen.analyzePattern(A);
+    const bool ok = mine.factorize(A);
+    eigen.factorize(A);
+    ASSERT_EQ(eigen.info(), Eigen::Success);
+    ASSERT_EQ(ok, eigen.vectorD().minCoeff() > 0.0) << "state " << s << ", h " << h;
+    indefinite += !ok;
+    for (int r = 0; r < 3; ++r) {
+      const Eigen::VectorXd b = test_rhs(A.rows(), r);
+      Eigen::VectorXd x;
+      ASSERT_TRUE(mine.solve(b, x));
+      const Eigen::VectorXd y = eigen.solve(b);
+      for (Eigen::Index k = 0; k < b.size(); ++k)
+        ASSERT_EQ(x[k], y[k]) << "state " << s << ", h " << h << ", entry " << k;
+    }
+  });
   EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
 }
 
@@ -582,40 +598,28 @@ double relative_residual(const Eigen::MatrixXd& M, const Eigen::VectorXd& x,
 
 TEST(BlockLdltSolver, SolvesTheNewtonMatricesToRoundOffAndRefusesExactlyTheIndefiniteOnes) {
   // Oracles: the dense matrix's smallest eigenvalue says whether A is positive definite, and
-  // the dense residual A x - b whether x solves it. The Newton matrices of the packing's
-  // contacts at three states (three patterns; the walls' two entries make a padded last block),
-  // with a tiny drag term (h = 1e6) for indefinite ones.
-  System sys = packing();
-  sys.set_driving({Control::stress, 0.0, 0.0, 0.3});
-  const state_type z0 = packing_state();
-  const WallCoupling wc = sys.wall_coupling(z0);
+  // the dense residual A x - b whether x solves it. The packing's Newton matrices (the walls'
+  // two entries make a padded last block), indefinite ones among them.
   int indefinite = 0, definite = 0;
-  for (int s = 0; s < 3; ++s) {
-    state_type z = z0;
-    for (std::size_t k = 0; k < z.size(); ++k) z[k] *= 1.0 + 1e-3 * s;  // other contacts
-    for (const double h : {0.05, 1e6}) {
-      BackwardEulerMatrix<> M;
-      M.assemble(sys, z, h, 0.0, true, wc);
-      const NewtonSparseMatrix& A = M.matrix();
-      ASSERT_EQ(A.rows() % 3, 2) << "the wall entries make a last block of 2";
-      const Eigen::MatrixXd dense = M.dense_symmetric();
-      const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues()[0];
-      BlockLdltSolver solver;
-      solver.analyze(A);
-      const bool ok = solver.factorize(A);
-      ASSERT_EQ(ok, lowest > 0.0) << "state " << s << ", h " << h << ", lowest " << lowest;
-      indefinite += !ok;
-      if (!ok) continue;
-      ++definite;
-      for (int r = 0; r < 3; ++r) {
-        Eigen::VectorXd b(A.rows()), x;
-        for (Eigen::Index k = 0; k < b.size(); ++k)
-          b[k] = std::cos(0.7 * static_cast<double>(k) + r) * (1.0 + k % 3);
-        ASSERT_TRUE(solver.solve(b, x));
-        EXPECT_LT(relative_residual(dense, x, b), 1e-14) << "state " << s << ", h " << h;
-      }
+  for_each_packing_newton_matrix([&](const BackwardEulerMatrix<>& M, int s, double h) {
+    const NewtonSparseMatrix& A = M.matrix();
+    ASSERT_EQ(A.rows() % 3, 2) << "the wall entries make a last block of 2";
+    const Eigen::MatrixXd dense = M.dense_symmetric();
+    const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues()[0];
+    BlockLdltSolver solver;
+    solver.analyze(A);
+    const bool ok = solver.factorize(A);
+    ASSERT_EQ(ok, lowest > 0.0) << "state " << s << ", h " << h << ", lowest " << lowest;
+    indefinite += !ok;
+    if (!ok) return;
+    ++definite;
+    for (int r = 0; r < 3; ++r) {
+      const Eigen::VectorXd b = test_rhs(A.rows(), r);
+      Eigen::VectorXd x;
+      ASSERT_TRUE(solver.solve(b, x));
+      EXPECT_LT(relative_residual(dense, x, b), 1e-14) << "state " << s << ", h " << h;
     }
-  }
+  });
   EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
   EXPECT_GT(definite, 0) << "no positive definite matrix was tried";
 }
