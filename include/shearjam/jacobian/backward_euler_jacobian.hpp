@@ -247,12 +247,17 @@ class BackwardEulerMatrix {
     auto stored = [&](const std::array<std::int32_t, 6>& d, int a, int b) {
       return d[a] >= 0 && d[b] >= 0 && pattern_free_[d[a]] && pattern_free_[d[b]] && d[a] >= d[b];
     };
+    // A pair adds its cross entries (i's coordinates with j's) and, for a wall body, the wall's
+    // own block (its entries are the top wall's, in no particle's diagonal block); i's and a
+    // particle j's own blocks are in already.
     pattern_dofs_.clear();
     for (const auto& [i, j] : pattern_set_) {
       const std::array<std::int32_t, 6>& d = pattern_dofs_.emplace_back(sys.pair_dofs(i, j));
       for (int a = 0; a < 6; ++a)
-        for (int b = 0; b < 6; ++b)
-          if (stored(d, a, b)) triplets_.emplace_back(d[a], d[b], 0.0);
+        for (int b = 0; b < 6; ++b) {
+          const bool own_i = a < 3 && b < 3, own_j = a >= 3 && b >= 3 && j < N;
+          if (!own_i && !own_j && stored(d, a, b)) triplets_.emplace_back(d[a], d[b], 0.0);
+        }
     }
     A_.resize(static_cast<int>(n), static_cast<int>(n));
     A_.setFromTriplets(triplets_.begin(), triplets_.end());
@@ -267,8 +272,13 @@ class BackwardEulerMatrix {
     pattern_slots_.clear();
     for (const std::array<std::int32_t, 6>& d : pattern_dofs_) {
       std::array<int, 36>& slot = pattern_slots_.emplace_back();
-      for (int a = 0; a < 6; ++a)
-        for (int b = 0; b < 6; ++b) slot[6 * a + b] = stored(d, a, b) ? offset(d[a], d[b]) : -1;
+      // Down column d[b] a body's rows d[a] are consecutive entries: each is first looked for
+      // right after the last one found.
+      for (int b = 0; b < 6; ++b)
+        for (int a = 0, next = -1; a < 6; ++a) {
+          slot[6 * a + b] = stored(d, a, b) ? offset(d[a], d[b], next) : -1;
+          if (slot[6 * a + b] >= 0) next = slot[6 * a + b] + 1;
+        }
     }
     solver_.analyze(A_);
     ++pattern_builds_;
@@ -285,10 +295,11 @@ class BackwardEulerMatrix {
     return pattern_slots_[q];
   }
 
-  /// The offset in A_'s values of the stored entry (r, c), r >= c.
-  int offset(int r, int c) const {
+  /// The offset in A_'s values of the stored entry (r, c), r >= c; guess: where it may be.
+  int offset(int r, int c, int guess = -1) const {
     const int* rows = A_.innerIndexPtr();
     const int b = A_.outerIndexPtr()[c], e = A_.outerIndexPtr()[c + 1];
+    if (guess >= b && guess < e && rows[guess] == r) return guess;
     const int* p = std::lower_bound(rows + b, rows + e, r);
     if (p == rows + e || *p != r)
       throw std::logic_error("BackwardEulerMatrix: entry outside the neighbour-list pattern");
