@@ -9,6 +9,7 @@
 #include <cmath>
 #include <policies/integrator/implicit_euler.hpp>
 #include <shearjam/observables/observables.hpp>
+#include <type_traits>
 
 #include "support/scenes.hpp"
 
@@ -330,9 +331,13 @@ using LinearSolvers = ::testing::Types<BlockLdltSolver, SimplicialLdltSolver, Si
                                        CgIncompleteCholeskySolver, CgDiagonalSolver>;
 TYPED_TEST_SUITE(ImplicitEulerLinearSolver, LinearSolvers);
 
-TYPED_TEST(ImplicitEulerLinearSolver, TakesTheStepsOfTheDefaultSolverToNewtonsTolerance) {
+TYPED_TEST(ImplicitEulerLinearSolver, TakesTheStepsOfAnotherDirectSolverToNewtonsTolerance) {
+  // The reference is the block LDL^T (the default), and for the block LDL^T itself Eigen's
+  // scalar one: every solver is compared with a different factorisation.
+  using Reference = std::conditional_t<std::is_same_v<TypeParam, BlockLdltSolver>,
+                                       SimplicialLdltSolver, BlockLdltSolver>;
   const Driving d{Control::rate, 1e-2, 0.0, 0.0};
-  auto ref = from_packing<ImplicitEuler>(d, implicit_settings());
+  auto ref = from_packing<ImplicitEulerWith<Reference>>(d, implicit_settings());
   auto sim = from_packing<ImplicitEulerWith<TypeParam>>(d, implicit_settings());
   expect_same_steps_to_newton_tolerance(ref, sim, packing().t + 2.0);
 }

@@ -648,7 +648,7 @@ TEST(BlockLdltSolver, SolvesBlockSparseMatricesOfEverySizeAndKeepsTheirFactorsSp
     Eigen::VectorXd x;
     ASSERT_TRUE(solver.solve(b, x));
     EXPECT_LT(relative_residual(M, x, b), 1e-14) << "n " << n;
-    // Positive definite with its values negated in one diagonal entry: refused.
+    // The same matrix with one diagonal entry negated (then e_k^T M e_k < 0): refused.
     Eigen::MatrixXd bad = M;
     bad(n / 2, n / 2) = -bad(n / 2, n / 2);
     BlockLdltSolver refused;

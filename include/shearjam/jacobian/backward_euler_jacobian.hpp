@@ -311,7 +311,9 @@ class BackwardEulerMatrix {
 
   SparseMatrix A_;
   double pattern_slack_;
-  LinearSolver solver_;  // a copy starts afresh (not analysed): the pattern is rebuilt
+  // A copy of an Eigen-backed solver starts afresh (not analysed), and the next assembly
+  // rebuilds the same pattern; a BlockLdltSolver copy keeps its analysis of the same pattern.
+  LinearSolver solver_;
   Eigen::VectorXd u_, k_, w_;
   double denominator_ = 1.0;
   bool coupled_ = false;

@@ -46,13 +46,11 @@ class BlockLdltSolver {
     const std::size_t nb = static_cast<std::size_t>(nb_);
     const int* outer = A.outerIndexPtr();
     const int* inner = A.innerIndexPtr();
-    // The block pattern below the diagonal by block columns (edge e: rows edge_row_[e] > j of
+    // The block pattern below the diagonal by block columns (edge e: rows edge_row[e] > j of
     // block column j, sorted), marking each block row once per block column.
-    edge_begin_.assign(nb + 1, 0);
-    edge_row_.clear();
-    std::vector<int> mark(nb, -1);
+    std::vector<int> edge_begin(nb + 1, 0), edge_row, mark(nb, -1);
     for (int j = 0; j < nb_; ++j) {
-      const int first = static_cast<int>(edge_row_.size());
+      const int first = static_cast<int>(edge_row.size());
       for (int c = block * j; c < std::min(n_, block * j + block); ++c)
         for (int s = outer[c]; s < outer[c + 1]; ++s) {
           if (inner[s] < c)
@@ -60,21 +58,21 @@ class BlockLdltSolver {
           const int i = inner[s] / block;
           if (i != j && mark[i] != j) {
             mark[i] = j;
-            edge_row_.push_back(i);
+            edge_row.push_back(i);
           }
         }
-      std::sort(edge_row_.begin() + first, edge_row_.end());
-      edge_begin_[j + 1] = static_cast<int>(edge_row_.size());
+      std::sort(edge_row.begin() + first, edge_row.end());
+      edge_begin[j + 1] = static_cast<int>(edge_row.size());
     }
-    const int edges = edge_begin_[nb_];
+    const int edges = edge_begin[nb_];
     {
       // AMD on the block graph (Eigen symmetrises the lower pattern, diagonal included).
       std::vector<int> graph_outer(nb + 1), graph_inner;
       graph_inner.reserve(static_cast<std::size_t>(edges) + nb);
       for (int j = 0; j < nb_; ++j) {
         graph_inner.push_back(j);
-        graph_inner.insert(graph_inner.end(), edge_row_.begin() + edge_begin_[j],
-                           edge_row_.begin() + edge_begin_[j + 1]);
+        graph_inner.insert(graph_inner.end(), edge_row.begin() + edge_begin[j],
+                           edge_row.begin() + edge_begin[j + 1]);
         graph_outer[j + 1] = static_cast<int>(graph_inner.size());
       }
       const std::vector<double> ones(graph_inner.size(), 1.0);
@@ -92,22 +90,22 @@ class BlockLdltSolver {
     // order: the factorisation does not need them sorted) and the place of each edge in it.
     up_.assign(nb + 1, 0);
     auto upper_of = [&](int e, int j) {
-      const int a = new_of_old_[static_cast<std::size_t>(edge_row_[e])],
+      const int a = new_of_old_[static_cast<std::size_t>(edge_row[e])],
                 b = new_of_old_[static_cast<std::size_t>(j)];
       return std::pair{std::max(a, b), std::min(a, b)};  // (column, row)
     };
     for (int j = 0; j < nb_; ++j)
-      for (int e = edge_begin_[j]; e < edge_begin_[j + 1]; ++e) ++up_[upper_of(e, j).first + 1];
+      for (int e = edge_begin[j]; e < edge_begin[j + 1]; ++e) ++up_[upper_of(e, j).first + 1];
     for (int k = 0; k < nb_; ++k) up_[k + 1] += up_[k];
     ui_.resize(static_cast<std::size_t>(edges));
-    edge_place_.resize(static_cast<std::size_t>(edges));
+    std::vector<int> edge_place(static_cast<std::size_t>(edges));  // each edge's place in ui_
     {
       std::vector<int> next(up_.begin(), up_.end() - 1);
       for (int j = 0; j < nb_; ++j)
-        for (int e = edge_begin_[j]; e < edge_begin_[j + 1]; ++e) {
+        for (int e = edge_begin[j]; e < edge_begin[j + 1]; ++e) {
           const auto [col, row] = upper_of(e, j);
-          edge_place_[e] = next[col]++;
-          ui_[edge_place_[e]] = row;
+          edge_place[e] = next[col]++;
+          ui_[edge_place[e]] = row;
         }
     }
     // Where each stored scalar of A goes: the element (a, b) of a diagonal block (and its mirror
@@ -118,8 +116,7 @@ class BlockLdltSolver {
     target_.reserve(static_cast<std::size_t>(A.nonZeros()));
     std::vector<int> place(nb, -1);
     for (int j = 0; j < nb_; ++j) {
-      for (int e = edge_begin_[j]; e < edge_begin_[j + 1]; ++e)
-        place[edge_row_[e]] = edge_place_[e];
+      for (int e = edge_begin[j]; e < edge_begin[j + 1]; ++e) place[edge_row[e]] = edge_place[e];
       const int nj = new_of_old_[static_cast<std::size_t>(j)];
       for (int c = block * j; c < std::min(n_, block * j + block); ++c)
         for (int s = outer[c]; s < outer[c + 1]; ++s) {
@@ -301,8 +298,6 @@ class BlockLdltSolver {
   int n_ = 0, nb_ = 0;
   bool analysed_ = false;
   std::vector<int> old_of_new_, new_of_old_;  // the block ordering P and its inverse
-  std::vector<int> edge_begin_, edge_row_;    // A's block pattern below the diagonal, by columns
-  std::vector<int> edge_place_;               // each of those blocks' place in ui_
   std::vector<int> up_, ui_;                  // upper block pattern of P A P^T, by columns
   std::vector<int> target_, mirror_;          // where A's s-th stored value goes in values_
   std::vector<int> padded_;                   // the padding's unit diagonal entries in values_
