@@ -199,6 +199,9 @@ class OverdampedSystem {
   /// Listed pairs per thread up to which the pair loop branches on reach (speed only; see
   /// ContactForceField::set_branching_pairs).
   void set_branching_pairs(std::size_t pairs) { forces_.set_branching_pairs(pairs); }
+  /// Whether the pair loop skips the pairs whose cached separation certificate still holds
+  /// (speed only; see ContactForceField::set_certificate_cache).
+  void set_certificate_cache(bool on) { forces_.set_certificate_cache(on); }
 
   /// Bytes held by the system's per-particle and per-pair data (capacities).
   std::size_t memory_bytes() const {

@@ -33,6 +33,7 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
@@ -184,6 +185,17 @@ class ContactForceField {
   /// Spherocylinder pairs within reach are also tested by the axes certificate (both loops).
   static constexpr bool axes_certificate = std::same_as<Shape, Spherocylinder>;
   static constexpr bool batched_walls = batched_pairs && std::same_as<wall_shape_type, Ellipse>;
+  /// Pairs that use the separation certificate (an ellipse in them) keep it cached along the
+  /// bodies' odometers (geometry/separation_certificate.hpp, apart_deadline): a pair the cache
+  /// vouches for costs no support function. Other shapes keep no odometers.
+  static constexpr bool cached_certificates =
+      separation::worthwhile<Shape, Shape> || separation::worthwhile<Shape, wall_shape_type>;
+  /// Oriented particles (ellipses, spherocylinders) keep in the list only the pairs whose
+  /// support functions along the line of centres leave a gap of at most skin + margin at the
+  /// build (keep_pairs_within_support_reach), not every pair whose bounding circles come that
+  /// close; the list's validity then counts the turns of the particles (displacement_since_build).
+  /// Discs: the two criteria are the same, so nothing is done.
+  static constexpr bool support_filtered = Shape::has_orientation;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
   static constexpr std::size_t block_pairs = 256;
 
@@ -198,6 +210,7 @@ class ContactForceField {
     const std::size_t bodies = static_cast<std::size_t>(n_ + n_bottom_ + n_top_);
     radius_.resize(bodies);
     for (std::int32_t i = 0; i < n_; ++i) radius_[i] = shapes[i].bounding_radius();
+    if constexpr (support_filtered) shapes_ = shapes;
     for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
       radius_[n_ + w] = wall_shape(w).bounding_radius();
       wall_shapes_.push_back(wall_shape(w));
@@ -213,6 +226,7 @@ class ContactForceField {
     torque_.resize(n_);
     contact_count_.resize(n_);
     body_.resize(bodies);
+    if constexpr (cached_certificates) odometer_.resize(bodies);
     sum_.resize(n_);
     reach_max_ =
         2.0 * (radius_.empty() ? 0.0 : *std::max_element(radius_.begin(), radius_.end())) + margin_;
@@ -242,6 +256,25 @@ class ContactForceField {
   /// each). 0 always gathers.
   void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
   std::size_t branching_pairs() const { return branching_pairs_; }
+  /// Whether the pair loop skips the pairs whose cached separation certificate still holds
+  /// (cached_certificates; on by default). Speed only: the results are the same to the bit
+  /// either way (tests/thread_determinism_test.cpp), so the switch is for tests and benchmarks.
+  void set_certificate_cache(bool on) { certificate_cache_ = on; }
+  bool certificate_cache() const { return certificate_cache_; }
+
+  /// Whether the next evaluation would skip listed pair p by its cached separation certificate
+  /// if the bodies did not move (for tests: such a pair must be apart).
+  bool certificate_cached(std::size_t p) const {
+    if constexpr (cached_certificates) {
+      if (cache_generation_ != neighbours_.generation()) return false;  // restarts first
+      PairStart c;
+      c.slot = neighbours_.slots()[p];
+      return cached_apart(neighbours_.pairs()[p], c);
+    } else {
+      (void)p;
+      return false;
+    }
+  }
 
   /// Threads in use (1 below the particle threshold) and as requested.
   int threads() const { return threads_; }
@@ -307,20 +340,34 @@ class ContactForceField {
   /// Largest displacement of any body, flowing or wall, since the last build, less the affine
   /// shear field (dgamma y, 0) (dgamma = 0: the plain displacement); +infinity when the list was
   /// not built for these bodies. In parallel; a max is exact, so the same for any thread count.
+  /// support_filtered: each flowing particle's displacement plus R |theta - theta_build| (R its
+  /// bounding radius), the most by which its turn can have moved its support function along
+  /// any direction (geometry/separation_certificate.hpp); +infinity without the build's angles.
   double displacement_since_build(const state_type& x, double dgamma = 0.0) {
     const auto& rx = neighbours_.reference_x();
     const auto& ry = neighbours_.reference_y();
     if (rx.size() != static_cast<std::size_t>(n_ + wall_count())) return infinity;
-    double d2 = parallel_max(n_, [&](std::int32_t i) {
-      const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
-      return dx * dx + dy * dy;
-    });
+    double walls2 = 0.0;
     for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
       const Vec2 c = wall_centre(x, w);
       const double dx = c.x() - rx[n_ + w] - dgamma * ry[n_ + w], dy = c.y() - ry[n_ + w];
-      d2 = std::max(d2, dx * dx + dy * dy);
+      walls2 = std::max(walls2, dx * dx + dy * dy);
     }
-    return std::sqrt(d2);
+    if constexpr (support_filtered) {
+      const auto& rt = neighbours_.reference_angles();
+      if (rt.size() != static_cast<std::size_t>(n_)) return infinity;
+      const double u = parallel_max(n_, [&](std::int32_t i) {
+        const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
+        return std::sqrt(dx * dx + dy * dy) + radius_[i] * std::abs(x[3 * i + 2] - rt[i]);
+      });
+      return std::max(u, std::sqrt(walls2));
+    } else {
+      const double d2 = parallel_max(n_, [&](std::int32_t i) {
+        const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
+        return dx * dx + dy * dy;
+      });
+      return std::sqrt(std::max(d2, walls2));
+    }
   }
   void force_rebuild(const state_type& x) {
     publish_sums();  // by the ranks they were summed in
@@ -334,6 +381,39 @@ class ContactForceField {
                         };
                         pool().run(each);
                       });
+    if constexpr (support_filtered) keep_pairs_within_support_reach(x);
+  }
+
+  /// support_filtered: after a build, drops the pairs whose bodies are more than skin + margin
+  /// apart along the line of centres (nearest image),
+  ///   g = |r| - h_i(r / |r|) - h_j(-r / |r|) > skin + margin,   r = c_j - c_i,
+  /// a lower bound of their gap (the signed distance is the max over all directions,
+  /// contact_geometry.hpp), and records the particles' angles. A dropped pair stays apart, by
+  /// more than margin, while every body moved by less than skin / 2 and turned by less than
+  /// that over its bounding radius (NeighbourList::outgrown with displacement_since_build), the
+  /// circle list's own criterion with the turns added. The pairs kept keep their order, so the
+  /// sums of the forces add the same contacts in the same order. Poses in visit_poses_.
+  void keep_pairs_within_support_reach(const state_type& x) {
+    visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
+    for (std::int32_t i = 0; i < n_; ++i)
+      visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) visit_poses_[n_ + w] = wall_pose(x, w);
+    const double L = boundary_.length(), keep_below = skin_ + margin_;
+    neighbours_.retain([&](const NeighbourPair& pair, const PairSlot&) {
+      const Pose& pose_i = visit_poses_[pair.i];
+      const Pose& pose_j = visit_poses_[pair.j];
+      double dx = pose_j.centre.x() - pose_i.centre.x();
+      dx -= L * nearest_integer(dx / L);
+      const Vec2 r{dx, pose_j.centre.y() - pose_i.centre.y()};
+      const double d = r.norm();
+      if (!(d > 0.0)) return true;  // concentric (or NaN): kept, the pair loop decides
+      const Vec2 u = r / d;
+      const double hi = separation::support(shapes_[pair.i], pose_i, u);
+      const double hj = pair.j < n_ ? separation::support(shapes_[pair.j], pose_j, -u)
+                                    : separation::support(wall_shape(pair.j - n_), pose_j, -u);
+      return !((d - hi) - hj > keep_below);
+    });
+    neighbours_.set_reference_angles(n_, [&](std::int32_t i) { return x[3 * i + 2]; });
   }
 
   /// Calls v(pair, pose_i, shape_j, pose_j, wall) for every listed pair whose bounding circles,
@@ -396,7 +476,10 @@ class ContactForceField {
     double rest = 0.0;  // the entries after the particles' coordinates
     for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) rest += x[k] * 0.0;
     if (threads_ == 1) {
-      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && rest == 0.0)) on_bad_state();
+      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && rest == 0.0)) {
+        cache_generation_ = -1;  // the odometers read the bad state: restart them next time
+        on_bad_state();
+      }
       pairs_in_blocks<false>(0, blocks, 0, 0);
     } else {
       double bad[max_threads] = {};
@@ -405,7 +488,10 @@ class ContactForceField {
       };
       pool().run(load);
       for (int t = 0; t < threads_; ++t) rest += bad[t];
-      if (!(rest == 0.0)) on_bad_state();
+      if (!(rest == 0.0)) {
+        cache_generation_ = -1;
+        on_bad_state();
+      }
       auto pairs = [&](int t) {
         pairs_in_blocks<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
@@ -482,9 +568,10 @@ class ContactForceField {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return neighbours_.memory_bytes() + bytes(radius_) + bytes(body_x_) + bytes(body_y_) +
            bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
-           bytes(sum_) + bytes(block_stats_) + bytes(first_chunk_) + bytes(defer_mask_) +
-           bytes(defer_pairs_) + bytes(defer_buffer_) + bytes(wall_base_) + bytes(wall_shapes_) +
-           bytes(visit_poses_) + batch_scratch_.size() * BatchScratch::bytes() +
+           bytes(odometer_) + bytes(shapes_) + bytes(sum_) + bytes(block_stats_) +
+           bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) +
+           bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) +
+           batch_scratch_.size() * BatchScratch::bytes() +
            reach_scratch_.size() * block_pairs * sizeof(PairStart);
   }
 
@@ -584,6 +671,9 @@ class ContactForceField {
   /// Derived data of a new list (or a new thread count): ranked radii, the chunks and which
   /// contributions each chunk defers. Allocates only when the list grew.
   void prepare() {
+    if constexpr (cached_certificates) {
+      if (cache_generation_ != neighbours_.generation()) restart_certificate_cache();
+    }
     if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
@@ -627,6 +717,15 @@ class ContactForceField {
     defer_buffer_.resize(defer_pairs_.size());
   }
 
+  /// A new list (new ranks) or a bad state: every odometer back to 0 and every cached
+  /// certificate dropped (an odometer restarts, so a deadline of the old count would not hold).
+  void restart_certificate_cache() {
+    cache_generation_ = neighbours_.generation();
+    std::fill(odometer_.begin(), odometer_.end(), 0.0);
+    for (NeighbourPair& pair : neighbours_.pairs())
+      pair.warm.apart_until = -std::numeric_limits<float>::infinity();
+  }
+
   /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
   /// pose and radius), zeroed ranked sums. Returns 0 when their coordinates are finite, NaN
   /// otherwise (the sum of every coordinate times 0).
@@ -640,6 +739,15 @@ class ContactForceField {
       RankedBody& body = body_[a];
       const double xi = x[3 * i], yi = x[3 * i + 1], ti = x[3 * i + 2];
       finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
+      if constexpr (cached_certificates) {
+        // The path from the last evaluated pose of this rank (another particle's in the first
+        // evaluation after a restart, which only makes the count larger).
+        const Pose& last = body.pose();
+        const double turn = Shape::has_orientation ? ti - last.theta : 0.0;
+        odometer_[a] = separation::odometer_advance(
+            odometer_[a], separation::odometer_step(xi - last.centre.x(), yi - last.centre.y(),
+                                                    turn, radius_[i]));
+      }
       body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius_[i];
       body.set_shape(shapes[i]);
@@ -648,7 +756,14 @@ class ContactForceField {
     if constexpr (has_walls) {
       if (!walls) return finite;
       for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) {
-        body_[n_ + w].set_pose(wall_pose(x, w));
+        const Pose pose = wall_pose(x, w);  // a wall body moves with its wall and never turns
+        if constexpr (cached_certificates) {
+          const Vec2& last = body_[n_ + w].centre();
+          odometer_[n_ + w] = separation::odometer_advance(
+              odometer_[n_ + w], separation::odometer_step(pose.centre.x() - last.x(),
+                                                           pose.centre.y() - last.y(), 0.0, 0.0));
+        }
+        body_[n_ + w].set_pose(pose);
         body_[n_ + w].radius = radius_[n_ + w];
       }
     }
@@ -698,23 +813,48 @@ class ContactForceField {
   }
 
   /// True when the separation certificate proves pair p apart along its last normal (exact;
-  /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver.
-  /// Unbranched: without a branch on the warm start's validity (the same verdict).
+  /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver:
+  /// first by the certificate cached in the pair's warm start (cached_apart), else by the
+  /// certificate itself, whose verdict is then cached (cache_certificate).
+  /// Unbranched: without a branch on the warm start's validity (the same verdict), and the
+  /// verdict cached whatever it is.
   template <bool Unbranched = false>
-  [[gnu::always_inline]] bool certified_apart(const NeighbourPair& pair, const PairStart& c,
-                                              const Pose& pose_b) const {
+  [[gnu::always_inline]] bool certified_apart(NeighbourPair& pair, const PairStart& c,
+                                              const Pose& pose_b) {
     if constexpr (separation::worthwhile<Shape, Shape> ||
                   separation::worthwhile<Shape, wall_shape_type>) {
+      if (!Unbranched && cached_apart(pair, c)) return true;
       const RankedBody& a = body_[c.slot.a];
-      auto test = [&](const auto& shape_b) {
-        return Unbranched
-                   ? separation::certified_apart_unbranched(a.shape(), a.pose(), shape_b, pose_b,
-                                                            pair.warm)
-                   : separation::certified_apart(a.shape(), a.pose(), shape_b, pose_b, pair.warm);
+      auto excess = [&](const auto& shape_b) {
+        return separation::excess(a.shape(), a.pose(), shape_b, pose_b, pair.warm);
       };
-      return c.slot.b >= n_ ? test(wall_shapes_[c.slot.b - n_]) : test(body_[c.slot.b].shape());
+      const double e =
+          c.slot.b >= n_ ? excess(wall_shapes_[c.slot.b - n_]) : excess(body_[c.slot.b].shape());
+      const bool apart = pair.warm.valid & (e > 0.0);  // certified_apart_unbranched's verdict
+      if (Unbranched || apart) cache_certificate(pair, c, apart, e);
+      return apart;
     } else {
       return false;
+    }
+  }
+  /// Whether pair c's cached certificate still holds at its bodies' odometers (only while the
+  /// list's image shifts are fixed: the certificate is about one image of b).
+  [[gnu::always_inline]] bool cached_apart(const NeighbourPair& pair, const PairStart& c) const {
+    if constexpr (cached_certificates) {
+      return certificate_cache_ && neighbours_.shifts_cached() &&
+             separation::still_apart(pair.warm, odometer_[c.slot.a] + odometer_[c.slot.b]);
+    } else {
+      return false;
+    }
+  }
+  /// Caches the certificate's verdict on pair c (excess e; nothing when not apart).
+  [[gnu::always_inline]] void cache_certificate(NeighbourPair& pair, const PairStart& c, bool apart,
+                                                double e) {
+    if constexpr (cached_certificates) {
+      const float until =
+          separation::apart_deadline(odometer_[c.slot.a] + odometer_[c.slot.b], e,
+                                     body_[c.slot.a].radius + body_[c.slot.b].radius);
+      pair.warm.apart_until = apart ? until : -std::numeric_limits<float>::infinity();
     }
   }
 
@@ -924,7 +1064,17 @@ class ContactForceField {
     } else {
       // Both tests without a branch on their outcome (reach_block says why): the pairs within
       // reach gathered first, then the certificate on those only.
-      const std::size_t nr = gather_in_reach<Deferring>(p0, p1, d, b.in_reach.data());
+      std::size_t nr = gather_in_reach<Deferring>(p0, p1, d, b.in_reach.data());
+      if constexpr (cached_certificates) {
+        // The pairs whose cached certificate holds dropped first, again without a branch.
+        std::size_t kept = 0;
+        for (std::size_t q = 0; q < nr; ++q) {
+          const PairStart c = b.in_reach[q];
+          b.in_reach[kept] = c;
+          kept += !cached_apart(pairs[c.pair], c);
+        }
+        nr = kept;
+      }
       for (std::size_t q = 0; q < nr; ++q) {
         const PairStart& c = b.in_reach[q];
         const Pose pose_b = image_pose(c);
@@ -1024,6 +1174,7 @@ class ContactForceField {
   std::int32_t n_ = 0, n_bottom_ = 0, n_top_ = 0;
   NeighbourList neighbours_;
   std::vector<double> radius_, body_x_, body_y_;
+  std::vector<Shape> shapes_;  // the particles' shapes (support_filtered only)
   // The user-ordered copies of the sums (publish_sums) and whether they lag the last evaluation.
   mutable std::vector<double> fx_, fy_, torque_;
   mutable std::vector<std::int32_t> contact_count_;
@@ -1071,9 +1222,16 @@ class ContactForceField {
   };
   using RankedSum = std::conditional_t<contact_torques, ForceTorqueSum, ForceSum>;
   std::vector<RankedBody> body_;
+  // Ranked like body_: each body's odometer since the cache's restart (cached_certificates),
+  // and the list generation it counts for (-1: restart at the next evaluation).
+  std::vector<double> odometer_;
+  long cache_generation_ = -1;
+  bool certificate_cache_ = true;
   std::vector<RankedSum> sum_;
   std::vector<Pose> wall_base_;
-  std::vector<Pose> visit_poses_;  // visit_pairs' poses by body (empty unless it is used)
+  // Poses by body in the user's order, for visit_pairs and the support filter of a rebuild
+  // (empty unless one of them is used).
+  std::vector<Pose> visit_poses_;
   std::vector<wall_shape_type> wall_shapes_;
   // Blocks, chunks and deferred contributions.
   std::vector<BlockStats> block_stats_;

@@ -27,6 +27,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <shearjam/geometry/contact_geometry.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -147,6 +148,7 @@ class NeighbourList {
     // Remember reference positions for the displacement criterion.
     ref_x_ = x;
     ref_y_ = y;
+    ref_theta_.clear();
     ++builds_;
     ++generation_;
   }
@@ -201,16 +203,24 @@ class NeighbourList {
   struct Snapshot {
     std::vector<NeighbourPair> pairs;
     std::vector<double> ref_x, ref_y;
+    std::vector<double> ref_theta;  // set_reference_angles (empty when the host set none)
     double skin = 0.0;
     long builds = 0;
   };
-  Snapshot snapshot() const { return {pairs_, ref_x_, ref_y_, skin_, builds_}; }
+  /// The warm starts' cached certificates (WarmStart::apart_until) are a host's cache, not
+  /// state: the snapshot holds none, so that it does not depend on when the cache restarted.
+  Snapshot snapshot() const {
+    Snapshot s{pairs_, ref_x_, ref_y_, ref_theta_, skin_, builds_};
+    for (NeighbourPair& p : s.pairs) p.warm.apart_until = -std::numeric_limits<float>::infinity();
+    return s;
+  }
   /// The pairs come back in their listed order (the force sums do not change); until the next
   /// build the ranks are the identity and image shifts are taken at each evaluation.
   void restore(Snapshot s) {
     pairs_ = std::move(s.pairs);
     ref_x_ = std::move(s.ref_x);
     ref_y_ = std::move(s.ref_y);
+    ref_theta_ = std::move(s.ref_theta);
     skin_ = s.skin;
     builds_ = s.builds;
     order_.clear();
@@ -218,6 +228,23 @@ class NeighbourList {
     slots_.clear();
     for (const auto& p : pairs_) slots_.push_back({p.i, p.j, 0.0});
     shifts_cached_ = false;
+    ++generation_;
+  }
+
+  /// Keeps only the pairs k with keep(pairs()[k], slots()[k]), in their order (a host that
+  /// knows its shapes drops the pairs whose bodies are farther apart than their bounding circles
+  /// say; it then owns the criterion of validity, see ContactForceField::support_filtered).
+  template <class Keep>
+  void retain(Keep&& keep) {
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+      if (!keep(pairs_[k], slots_[k])) continue;
+      pairs_[n] = pairs_[k];
+      slots_[n] = slots_[k];
+      ++n;
+    }
+    pairs_.resize(n);
+    slots_.resize(n);
     ++generation_;
   }
 
@@ -233,6 +260,14 @@ class NeighbourList {
   /// Centres of all bodies at the last build.
   const std::vector<double>& reference_x() const { return ref_x_; }
   const std::vector<double>& reference_y() const { return ref_y_; }
+  /// Orientations of the flowing particles at the last build, for a host whose validity
+  /// criterion counts turns (set after build(); kept in the snapshot; empty otherwise).
+  const std::vector<double>& reference_angles() const { return ref_theta_; }
+  template <class Angle>
+  void set_reference_angles(std::int32_t n_flowing, Angle&& theta) {
+    ref_theta_.resize(static_cast<std::size_t>(n_flowing));
+    for (std::int32_t i = 0; i < n_flowing; ++i) ref_theta_[i] = theta(i);
+  }
   long builds() const { return builds_; }
   /// Changes whenever the pairs or their slots change (build or restore).
   long generation() const { return generation_; }
@@ -252,7 +287,7 @@ class NeighbourList {
     return bytes(pairs_) + bytes(old_) + bytes(slots_) + bytes(cell_start_) + bytes(fill_) +
            bytes(cell_of_) + bytes(members_) + bytes(wall_start_) + bytes(body_rank_) +
            bytes(order_) + bytes(rank_) + bytes(old_start_) + bytes(old_index_) + bytes(ref_x_) +
-           bytes(ref_y_) + chunk_bytes();
+           bytes(ref_y_) + bytes(ref_theta_) + chunk_bytes();
   }
 
  private:
@@ -339,7 +374,7 @@ class NeighbourList {
   std::vector<PairSlot> slots_;
   std::vector<std::int32_t> cell_start_, fill_, cell_of_, members_, wall_start_, order_, body_rank_,
       rank_, old_start_, old_index_;
-  std::vector<double> ref_x_, ref_y_;
+  std::vector<double> ref_x_, ref_y_, ref_theta_;
   double skin_ = 0.0;
   bool shifts_cached_ = false;
   long builds_ = 0;

@@ -7,6 +7,7 @@
 // direction -n; at the optimum point_j - point_i = s n. The contact point is their midpoint.
 #pragma once
 
+#include <limits>
 #include <shearjam/core/vec.hpp>
 #include <stdexcept>
 #include <string>
@@ -36,17 +37,28 @@ class ContactGeometryError : public std::runtime_error {
 /// Optional warm start: the unit normal (from i to j) found for the same pair at the previous
 /// evaluation. Plain doubles, so the struct stays trivially copyable: the neighbour list stores it
 /// and checkpoints write it byte-wise. Readers renormalise it (see detail::unit_warm_normal).
+///
+/// apart_until caches a separation certificate along this normal (separation_certificate.hpp,
+/// apart_deadline): the host that proved the pair apart along it keeps a per-body odometer
+/// (path length, units of length), and while the two bodies' odometers sum to less than
+/// apart_until the same certificate would prove them apart again. -infinity: nothing cached.
+/// Every change of the normal drops it (store(); the SIMD lanes likewise). It sits in what was
+/// the padding after `valid` (the struct stays 24 B) and is not part of the simulation's state:
+/// NeighbourList::snapshot() clears it, and the host clears it whenever its odometers restart.
 struct WarmStart {
   double nx = 1.0, ny = 0.0;
   bool valid = false;
+  float apart_until = -std::numeric_limits<float>::infinity();
 
   Vec2 normal() const { return {nx, ny}; }
   void store(const Vec2& n) {
     nx = n.x();
     ny = n.y();
     valid = true;
+    apart_until = -std::numeric_limits<float>::infinity();
   }
 };
+static_assert(sizeof(WarmStart) == 3 * sizeof(double));
 static_assert(std::is_trivially_copyable_v<WarmStart>);
 
 namespace detail {

@@ -14,7 +14,10 @@
 // sqrt), which spares the force host their segment problem for most pairs within reach apart.
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <policies/shape/disc.hpp>
 #include <policies/shape/ellipse.hpp>
 #include <policies/shape/spherocylinder.hpp>
@@ -39,16 +42,22 @@ inline constexpr bool worthwhile = std::is_same_v<SI, Ellipse> || std::is_same_v
 
 inline constexpr double margin = 1e-9;
 
+/// By how much the warm-start normal n proves the bodies apart, f(n) - margin (h_i + h_j) in
+/// length units (> 0: certified, when warm.valid); the certificate's own arithmetic.
+template <class SI, class SJ>
+double excess(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj, const WarmStart& warm) {
+  const Vec2 n = warm.normal();
+  const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
+  return (n.dot(pj.centre - pi_.centre) - hi - hj) - margin * (hi + hj);
+}
+
 /// The certificate without a branch on warm.valid (the support functions are evaluated either
 /// way; an invalid warm start holds a finite normal), for a host that gathers the pairs to solve
 /// without branching on the outcome.
 template <class SI, class SJ>
 bool certified_apart_unbranched(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
                                 const WarmStart& warm) {
-  const Vec2 n = warm.normal();
-  const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
-  const bool apart = n.dot(pj.centre - pi_.centre) - hi - hj > margin * (hi + hj);
-  return warm.valid & apart;
+  return warm.valid & (excess(si, pi_, sj, pj, warm) > 0.0);
 }
 
 /// True when the warm-start normal proves the bodies apart (false when it cannot say); the same
@@ -57,6 +66,46 @@ template <class SI, class SJ>
 bool certified_apart(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj,
                      const WarmStart& warm) {
   return warm.valid && certified_apart_unbranched(si, pi_, sj, pj, warm);
+}
+
+// ---- The certificate cached along the path of the bodies (WarmStart::apart_until) ----------
+// A host keeps for every body an odometer O (length units) that grows, from one evaluated state
+// to the next, by at least the step |dx| + |dy| + rho |dtheta| (rho the bounding radius): along
+// any fixed unit n a translation dc changes n.c by at most |dc| <= |dx| + |dy|, and a turn by
+// dtheta changes the support function of a body inside the disc of radius rho by at most
+// rho |R(dtheta) n - n| <= rho |dtheta|. So f(n) of a pair drops by at most the growth of
+// O_i + O_j, and a pair certified with excess e > 0 at the odometer sum S0 has f(n) > margin
+// (rho_i + rho_j) >= margin (h_i + h_j), i.e. is certified again by the same normal, while
+//   O_i + O_j < S0 + e - 2 margin (rho_i + rho_j) - 1e-14 S0 = apart_deadline(S0, e, rho_i +
+//   rho_j).
+// The second margin and the 1e-14 S0 absorb the round-off of the certificate (about 1e-15 of the
+// coordinates; the margin is 1e-9 of the radii) and of the odometer sums. The deadline is stored
+// as a float rounded down. A host that skips the certificate while still_apart() holds therefore
+// skips exactly the pairs the certificate would have proved apart: the same contacts, the same
+// warm starts, the same results to the bit, without the two support functions.
+
+/// The odometer O advanced by step, rounded up: at least O + step in exact arithmetic (the
+/// product covers the step's own round-off of a few ulp, the last ulp the rounding of the sum).
+inline double odometer_advance(double odometer, double step) {
+  const double sum = odometer + step * (1.0 + 0x1p-40);
+  return std::bit_cast<double>(std::bit_cast<std::uint64_t>(sum) + 1);  // >= 0: the next double up
+}
+/// The odometer step of a body that moved by (dx, dy) and turned by dtheta (rho: bounding radius).
+inline double odometer_step(double dx, double dy, double dtheta, double rho) {
+  return (std::abs(dx) + std::abs(dy)) + rho * std::abs(dtheta);
+}
+/// The odometer sum below which a certificate of excess e at odometer sum S0 still holds, as a
+/// float not above it: lowered by 2^-22 of itself (and 1e-40) before the cast, which rounds to
+/// nearest within 2^-24 of it (no branch; not above S0 when e leaves no room, so still_apart()
+/// then fails at once).
+inline float apart_deadline(double odometer_sum, double excess, double rho_sum) {
+  const double d = (odometer_sum + excess) - (2.0 * margin * rho_sum + 1e-14 * odometer_sum);
+  return static_cast<float>(d - (std::abs(d) * 0x1p-22 + 1e-40));
+}
+/// Whether the cached certificate of a pair still holds at the bodies' odometer sum (false when
+/// nothing is cached, and for a NaN sum).
+inline bool still_apart(const WarmStart& warm, double odometer_sum) {
+  return odometer_sum < static_cast<double>(warm.apart_until);
 }
 
 /// Spherocylinders: the certificate along the axes and normals of the two bodies, no warm start.

@@ -21,7 +21,11 @@ namespace shearjam {
 /// Version 3: ProtocolProgress gained loaded_strain (steady preparation). Version 4: the
 /// stepper memory (SteppingMemory: reals, integers) after the neighbour list. Version 5:
 /// ProtocolProgress gained steer_near (a continued preparation takes the same intervals).
-inline constexpr char checkpoint_format_version = 5;
+/// Version 6: the neighbour list's reference orientations (Snapshot::ref_theta) after ref_y.
+/// Version 5 is still read (without them: a list of oriented particles is then rebuilt at the
+/// first step, so such a resume does not repeat the original run's bits).
+inline constexpr char checkpoint_format_version = 6;
+inline constexpr char oldest_checkpoint_format_version = 5;
 
 class CheckpointWriter {
  public:
@@ -40,6 +44,7 @@ class CheckpointWriter {
     put_vector(s.pairs);
     put_vector(s.ref_x);
     put_vector(s.ref_y);
+    put_vector(s.ref_theta);
     put(s.skin);
     put(s.builds);
   }
@@ -68,8 +73,10 @@ class CheckpointReader {
     if (!in) throw std::runtime_error("cannot read checkpoint " + path.string());
     bytes_.assign(std::istreambuf_iterator<char>(in), {});
     if (bytes_.size() < 8 || bytes_[0] != 'S' || bytes_[1] != 'J' || bytes_[2] != 'C' ||
-        bytes_[3] != 'K' || bytes_[7] != checkpoint_format_version)
+        bytes_[3] != 'K' || bytes_[7] > checkpoint_format_version ||
+        bytes_[7] < oldest_checkpoint_format_version)
       throw std::runtime_error("not a shearjam checkpoint (or another version): " + path.string());
+    version_ = bytes_[7];
     pos_ = 8;
   }
   template <class T>
@@ -93,6 +100,7 @@ class CheckpointReader {
     s.pairs = get_vector<NeighbourPair>();
     s.ref_x = get_vector<double>();
     s.ref_y = get_vector<double>();
+    if (version_ >= 6) s.ref_theta = get_vector<double>();
     s.skin = get<double>();
     s.builds = get<long>();
     return s;
@@ -101,6 +109,7 @@ class CheckpointReader {
  private:
   std::vector<char> bytes_;
   std::size_t pos_ = 0;
+  char version_ = checkpoint_format_version;
 };
 
 }  // namespace shearjam

@@ -1,0 +1,192 @@
+// labels: unit dynamics
+// The two shortcuts of the pair loop for oriented particles, each against a brute-force oracle
+// over every pair of bodies (nearest periodic image, not the neighbour list):
+// - the support-filtered neighbour list (ContactForceField::keep_pairs_within_support_reach):
+//   every pair that touches is listed at every step of a sheared run, also a pair that a turn in
+//   place brings into contact;
+// - the cached separation certificates (geometry/separation_certificate.hpp, apart_deadline):
+//   every pair the cache vouches for is apart, and a run with the cache is the run without it,
+//   bit for bit, whatever the threads and the shape of the pair loop.
+#include <gtest/gtest.h>
+
+#include <bench/peers/scene.hpp>
+#include <cstring>
+#include <policies/boundary/unbounded.hpp>
+#include <set>
+#include <shearjam/geometry/contact.hpp>
+#include <utility>
+
+namespace shearjam {
+namespace {
+
+/// A dense sheared scene (phi = 0.84, alpha = 3) under stress control, its placement overlaps
+/// relaxing: particles that move and turn fast, many contacts.
+template <class Shape>
+auto sheared_scene(int particles = 400) {
+  bench::SceneSettings s;
+  s.particles = particles;
+  s.aspect = 3.0;
+  s.control = Control::stress;
+  s.shear_rate = 0.5;
+  s.dt = 1e-4;
+  IntegratorSettings is;
+  is.max_displacement = 0.02;
+  return bench::make_scene<Shape, CappedEuler>(s, is);
+}
+
+/// Calls f(i, j, geometry) for every pair of bodies whose bounding circles overlap (j >= N: wall
+/// body j - N), at state x, by contact() on the nearest image.
+template <class Sim, class F>
+void for_each_pair_by_brute_force(const Sim& sim, F&& f) {
+  const auto& sys = sim.system();
+  const auto& x = sim.state();
+  const std::int32_t N = sys.particle_count();
+  const double L = sys.boundary().length();
+  const auto& shapes = sys.particles().shape;
+  for (std::int32_t i = 0; i < N; ++i) {
+    const Pose pose_i{Vec2{x[3 * i], x[3 * i + 1]}, x[3 * i + 2]};
+    const auto& si = shapes[static_cast<std::size_t>(i)];
+    auto visit = [&](std::int32_t j, const auto& sj, Pose pose_j) {
+      pose_j.centre.x() -= L * std::nearbyint((pose_j.centre.x() - pose_i.centre.x()) / L);
+      const double reach = si.bounding_radius() + sj.bounding_radius();
+      if ((pose_j.centre - pose_i.centre).squaredNorm() >= reach * reach) return;
+      f(i, j, contact(si, pose_i, sj, pose_j));
+    };
+    for (std::int32_t j = i + 1; j < N; ++j)
+      visit(j, shapes[static_cast<std::size_t>(j)],
+            Pose{Vec2{x[3 * j], x[3 * j + 1]}, x[3 * j + 2]});
+    for (std::int32_t w = 0; w < sys.wall_count(); ++w)
+      visit(N + w, sys.wall_shape(w), sys.wall_pose(x, w));
+  }
+}
+
+std::set<std::pair<std::int32_t, std::int32_t>> listed_pairs(const NeighbourList& list) {
+  std::set<std::pair<std::int32_t, std::int32_t>> listed;
+  for (const NeighbourPair& p : list.pairs()) listed.insert({p.i, p.j});
+  return listed;
+}
+
+template <class T>
+class SupportFilteredList : public ::testing::Test {};
+using OrientedShapes = ::testing::Types<Ellipse, Spherocylinder>;
+TYPED_TEST_SUITE(SupportFilteredList, OrientedShapes);
+
+TYPED_TEST(SupportFilteredList, HoldsEveryTouchingPairAtEveryStepOfAShearedRun) {
+  auto sim = sheared_scene<TypeParam>();
+  const long builds0 = sim.system().neighbours().builds();
+  long touching = 0;
+  for (int check = 0; check < 150; ++check) {
+    sim.advance_to(sim.time() + 1e-3);
+    sim.system().refresh_neighbours(sim.state());  // what the next step evaluates with
+    const auto listed = listed_pairs(sim.system().neighbours());
+    for_each_pair_by_brute_force(
+        sim, [&](std::int32_t i, std::int32_t j, const ContactGeometry& g) {
+          if (!(g.signed_distance < 0.0)) return;
+          ++touching;
+          EXPECT_TRUE(listed.count({i, j}))
+              << "pair " << i << ", " << j << " overlaps by " << -g.signed_distance
+              << " at t = " << sim.time() << " but is not listed";
+        });
+  }
+  EXPECT_GT(touching, 150 * 300L) << "too few contacts: the check is nearly vacuous";
+  EXPECT_GT(sim.system().neighbours().builds() - builds0, 3) << "too few rebuilds";
+  // The filter is on: the list holds fewer pairs than the bounding circles (grown by the skin)
+  // would list.
+  sim.system().force_rebuild(sim.state());
+  long circles = 0;
+  const double skin = sim.system().parameters().skin;
+  const auto& x = sim.state();
+  const auto& sys = sim.system();
+  const std::int32_t N = sys.particle_count();
+  const double L = sys.boundary().length();
+  const auto& radius = sys.contact_forces().bounding_radii();
+  for (std::int32_t i = 0; i < N; ++i)
+    for (std::int32_t j = i + 1; j < N + sys.wall_count(); ++j) {
+      const Vec2 cj = j < N ? Vec2{x[3 * j], x[3 * j + 1]} : sys.wall_pose(x, j - N).centre;
+      double dx = cj.x() - x[3 * i];
+      dx -= L * std::nearbyint(dx / L);
+      const double dy = cj.y() - x[3 * i + 1], reach = radius[i] + radius[j] + skin;
+      circles += dx * dx + dy * dy < reach * reach;
+    }
+  EXPECT_LT(static_cast<double>(sys.neighbours().pairs().size()), 0.8 * circles);
+}
+
+TEST(SupportFilteredList, ListsAPairThatATurnInPlaceBringsIntoContact) {
+  // Two ellipses (length 2, width 0.5) side by side, major axes along x, centres 0.9 apart in y:
+  // their bounding circles (radius 1) grown by the skin 0.3 overlap, but along the line of
+  // centres the gap is 0.9 - 0.25 - 0.25 = 0.4 > skin, so the filtered list drops the pair.
+  // The upper one then turns by 90 degrees without moving and overlaps the lower one by 0.35.
+  const std::vector<Ellipse> shapes{Ellipse(2.0, 0.5), Ellipse(2.0, 0.5)};
+  ContactForceField<Ellipse, Hookean, Unbounded> forces(shapes, Unbounded{100.0}, Hookean({1.0}),
+                                                        0.3);
+  state_type x{50.0, 0.0, 0.0, 50.0, 0.9, 0.0};
+  forces.force_rebuild(x);
+  EXPECT_TRUE(forces.neighbours().pairs().empty());
+  for (double turn : {0.3, 0.8, pi / 2}) {
+    x[5] = turn;
+    forces.refresh_neighbours(x);
+    EvaluationRecord rec;
+    forces.compute(shapes, x, rec);
+    const Pose lower{Vec2{x[0], x[1]}, x[2]}, upper{Vec2{x[3], x[4]}, x[5]};
+    const ContactGeometry g = contact(shapes[0], lower, shapes[1], upper);
+    if (g.signed_distance < 0.0) {
+      EXPECT_EQ(rec.contacts_flowing, 1) << "turned by " << turn;
+      EXPECT_LT(forces.fy()[0], 0.0) << "turned by " << turn;
+    } else {
+      EXPECT_EQ(rec.contacts_flowing, 0) << "turned by " << turn;
+    }
+  }
+  EXPECT_EQ(forces.neighbours().pairs().size(), 1u);  // listed again once it can touch
+}
+
+template <class Sim>
+state_type run_with_cache(Sim sim, bool cache, int threads, bool gather, double until) {
+  sim.system().set_threads(threads, 0);
+  sim.system().set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+  sim.system().set_certificate_cache(cache);
+  const long builds0 = sim.system().neighbours().builds();
+  EXPECT_GT(sim.advance_to(until), 300);
+  EXPECT_GE(sim.system().neighbours().builds() - builds0, 3) << "too few rebuilds";
+  return sim.state();
+}
+
+TEST(CertificateCache, ARunWithItIsTheRunWithoutItBitForBit) {
+  // Skipping a pair whose cached certificate holds skips exactly a pair the certificate would
+  // have proved apart, leaving its warm start as it was: the same contacts, the same warm starts,
+  // the same bits, over a run with rebuilds, in the branching and the gathered loop, with one
+  // thread and with two.
+  auto sim = sheared_scene<Ellipse>();
+  sim.advance_to(0.02);
+  for (const auto& [threads, gather] : {std::pair{1, false}, {1, true}, {2, false}, {2, true}}) {
+    const state_type with = run_with_cache(sim, true, threads, gather, 0.2);
+    const state_type without = run_with_cache(sim, false, threads, gather, 0.2);
+    ASSERT_EQ(with.size(), without.size());
+    EXPECT_EQ(std::memcmp(with.data(), without.data(), with.size() * sizeof(double)), 0)
+        << threads << " threads, gather " << gather;
+  }
+}
+
+TEST(CertificateCache, VouchesOnlyForPairsThatAreApart) {
+  auto sim = sheared_scene<Ellipse>();
+  long vouched = 0;
+  for (int check = 0; check < 60; ++check) {
+    sim.advance_to(sim.time() + 3e-3);
+    sim.evaluate_now();  // the cache as the next evaluation at this state would use it
+    const auto& forces = sim.system().contact_forces();
+    const auto& pairs = forces.neighbours().pairs();
+    std::set<std::pair<std::int32_t, std::int32_t>> cached;
+    for (std::size_t p = 0; p < pairs.size(); ++p)
+      if (forces.certificate_cached(p)) cached.insert({pairs[p].i, pairs[p].j});
+    vouched += static_cast<long>(cached.size());
+    for_each_pair_by_brute_force(sim, [&](std::int32_t i, std::int32_t j,
+                                          const ContactGeometry& g) {
+      if (cached.count({i, j})) {
+        EXPECT_GT(g.signed_distance, 0.0) << "pair " << i << ", " << j << " at t = " << sim.time();
+      }
+    });
+  }
+  EXPECT_GT(vouched, 60L * 200) << "the cache vouched for too few pairs: the check is vacuous";
+}
+
+}  // namespace
+}  // namespace shearjam
