@@ -3,7 +3,8 @@
 // a strain of 0.02 of explicit flow), for the solvers of jacobian/ side by side:
 //   Analyze<S>: ordering and symbolic factorisation (once per pattern)
 //   Factorize<S>: the numeric factorisation (2.5 per accepted step in the paper's scene,
-//                 docs/performance.md)
+//                 docs/performance.md); PortableBlockLdlt is BlockLdltSolver with its portable
+//                 update kernel instead of the AVX2 one (the same factors to the bit)
 //   Solve<S>: one solve with that factorisation
 // Counters: dofs (A's size), nonzeros (A's lower triangle). Argument: N. Compare rows of one run.
 //   newton_solver_bench --benchmark_filter=Factorize
@@ -78,6 +79,11 @@ void Solve(benchmark::State& state) {
   counters(state, A);
 }
 
+/// BlockLdltSolver held to its portable (Eigen) update kernel.
+struct PortableBlockLdlt : BlockLdltSolver {
+  PortableBlockLdlt() { set_kernel(Kernel::portable); }
+};
+
 void sizes(benchmark::internal::Benchmark* b) {
   for (int n : {900, 10000}) b->Arg(n);
   b->Unit(benchmark::kMicrosecond);
@@ -86,6 +92,7 @@ BENCHMARK(Analyze<SimplicialLdltSolver>)->Apply(sizes);
 BENCHMARK(Analyze<BlockLdltSolver>)->Apply(sizes);
 BENCHMARK(Factorize<SimplicialLdltSolver>)->Apply(sizes);
 BENCHMARK(Factorize<BlockLdltSolver>)->Apply(sizes);
+BENCHMARK(Factorize<PortableBlockLdlt>)->Apply(sizes);
 BENCHMARK(Solve<SimplicialLdltSolver>)->Apply(sizes);
 BENCHMARK(Solve<BlockLdltSolver>)->Apply(sizes);
 

@@ -5,6 +5,8 @@
 // Jeffery rotation, affine flow and the stress-control coupling of the wall).
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <map>
@@ -622,6 +624,36 @@ TEST(BlockLdltSolver, SolvesTheNewtonMatricesToRoundOffAndRefusesExactlyTheIndef
   });
   EXPECT_GT(indefinite, 0) << "no indefinite matrix was tried";
   EXPECT_GT(definite, 0) << "no positive definite matrix was tried";
+}
+
+TEST(BlockLdltSolver, TheAvx2KernelFactorsAndSolvesBitForBitAsThePortableOne) {
+  // The AVX2 update makes each entry with the portable (Eigen) kernel's operations in its
+  // order: the same verdicts and the same solutions to the bit, on the packing's matrices.
+  if (!BlockLdltSolver::avx2_kernel_available()) GTEST_SKIP() << "no AVX2 on this CPU";
+  int compared = 0;
+  for_each_packing_newton_matrix([&](const BackwardEulerMatrix<>& M, int s, double h) {
+    const NewtonSparseMatrix& A = M.matrix();
+    BlockLdltSolver avx2, portable;
+    portable.set_kernel(BlockLdltSolver::Kernel::portable);
+    avx2.analyze(A);
+    portable.analyze(A);
+    const bool ok = avx2.factorize(A);
+    ASSERT_EQ(ok, portable.factorize(A)) << "state " << s << ", h " << h;
+    if (!ok) return;
+    for (int r = 0; r < 3; ++r) {
+      const Eigen::VectorXd b = test_rhs(A.rows(), r);
+      Eigen::VectorXd x_avx2, x_portable;
+      ASSERT_TRUE(avx2.solve(b, x_avx2));
+      ASSERT_TRUE(portable.solve(b, x_portable));
+      ASSERT_EQ(x_avx2.size(), x_portable.size());
+      EXPECT_EQ(std::memcmp(x_avx2.data(), x_portable.data(),
+                            static_cast<std::size_t>(x_avx2.size()) * sizeof(double)),
+                0)
+          << "state " << s << ", h " << h;
+      ++compared;
+    }
+  });
+  EXPECT_GT(compared, 0);
 }
 
 TEST(BlockLdltSolver, SolvesBlockSparseMatricesOfEverySizeAndKeepsTheirFactorsSparse) {

@@ -31,6 +31,10 @@
 #include <utility>
 #include <vector>
 
+#if defined(__GNUC__) && !defined(__clang__) && (defined(__x86_64__) || defined(__i386__))
+#define SHEARJAM_BLOCK_LDLT_AVX2 1  // numeric() has an AVX2 copy, chosen at run time
+#endif
+
 namespace shearjam {
 
 class BlockLdltSolver {
@@ -193,6 +197,8 @@ class BlockLdltSolver {
   using ConstBlockMap = Eigen::Map<const Block>;
   using Vec3 = Eigen::Matrix<double, block, 1>;
   using Vec3Map = Eigen::Map<Vec3>;
+  static constexpr int y_block_size = 4 * block;  // numeric()'s Y: 4 x 3, column stride 4
+  using YMap = Eigen::Map<Block, 0, Eigen::OuterStride<4>>;
 
   int diagonal_offset(int k) const { return block_size * k; }
   /// Where state entry e lies in a permuted, padded vector.
@@ -219,15 +225,38 @@ class BlockLdltSolver {
     lp_.assign(nb + 1, 0);
     for (int k = 0; k < nb_; ++k) lp_[k + 1] = lp_[k] + count[k];
     li_.assign(static_cast<std::size_t>(lp_[nb_]), 0);
-    lx_.assign(static_cast<std::size_t>(block_size) * static_cast<std::size_t>(lp_[nb_]), 0.0);
+    // One value more than L's blocks: the AVX2 update loads each column of a block 4 wide.
+    lx_.assign(static_cast<std::size_t>(block_size) * static_cast<std::size_t>(lp_[nb_]) + 1, 0.0);
     inverse_d_.assign(static_cast<std::size_t>(block_size) * nb, 0.0);
-    y_.assign(static_cast<std::size_t>(block_size) * nb, 0.0);
+    y_.assign(static_cast<std::size_t>(y_block_size) * nb, 0.0);
     pattern_.assign(nb, 0);
     filled_.assign(nb, 0);
   }
 
-  /// Davis's ldl_numeric, block by block.
+  /// Davis's ldl_numeric, block by block, with the update kernel of the best instruction set
+  /// (the AVX2 one where the CPU has it and the kernel is best). Both kernels make every entry of
+  /// an update with the operations and order of Eigen's 3 x 3 lazy product: with a_k =
+  /// L_rk y_kc, (a_0 + a_1) + a_2 in rows 0 and 1 and a_0 + (a_1 + a_2) in row 2, subtracted
+  /// from Y_rc (and the build has no FMA contraction, -ffp-contract=off), so the factors are the
+  /// same to the bit either way (tests/jacobian_test.cpp).
   bool numeric() {
+#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
+    if (kernel_ == Kernel::best && cpu_has_avx2()) return numeric_avx2();
+#endif
+    return numeric_loop<false>();
+  }
+#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
+  static bool cpu_has_avx2() {
+    static const bool has = __builtin_cpu_supports("avx2");
+    return has;
+  }
+  [[gnu::target("avx2")]] bool numeric_avx2() { return numeric_loop<true>(); }
+#endif
+
+  /// The up-looking loop. Y holds one 4 x 3 block per node (column stride 4, the fourth row
+  /// unused), so that the AVX2 kernel reads and writes whole columns.
+  template <bool Avx2>
+  [[gnu::always_inline]] bool numeric_loop() {
     std::fill(filled_.begin(), filled_.end(), 0);
     std::fill(flag_.begin(), flag_.end(), -1);
     for (int k = 0; k < nb_; ++k) {
@@ -236,7 +265,7 @@ class BlockLdltSolver {
       flag_[k] = k;
       for (int p = up_[k]; p < up_[k + 1]; ++p) {
         int i = ui_[p];
-        BlockMap(y_.data() + block_size * i) = BlockMap(values_.data() + upper_offset(p));
+        YMap(y_.data() + y_block_size * i) = BlockMap(values_.data() + upper_offset(p));
         int len = 0;
         for (; flag_[i] != k; i = parent_[i]) {
           pattern_[len++] = i;
@@ -247,13 +276,18 @@ class BlockLdltSolver {
       Block d = BlockMap(values_.data() + diagonal_offset(k));
       for (; top < nb_; ++top) {
         const int i = pattern_[top];
-        BlockMap yi_map(y_.data() + block_size * i);
-        const Block yi = yi_map;
-        yi_map.setZero();
+        double* const y_i = y_.data() + y_block_size * i;
+        const Block yi = YMap(y_i);
+        std::fill(y_i, y_i + y_block_size, 0.0);
         const int end = lp_[i] + filled_[i];
-        for (int p = lp_[i]; p < end; ++p)
-          BlockMap(y_.data() + block_size * li_[p]).noalias() -=
-              BlockMap(lx_.data() + block_size * p).lazyProduct(yi);
+        // Y_t -= L(t, i) Y_i for the rows t of L's column i made so far.
+        if constexpr (Avx2) {
+          update_avx2(lp_[i], end, yi);
+        } else {
+          for (int p = lp_[i]; p < end; ++p)
+            YMap(y_.data() + y_block_size * li_[p]).noalias() -=
+                BlockMap(lx_.data() + block_size * p).lazyProduct(yi);
+        }
         // L(k, i) = Y_i^T D_i^-1; D_k -= L(k, i) Y_i.
         BlockMap l_ki(lx_.data() + block_size * end);
         l_ki.noalias() = yi.transpose().lazyProduct(BlockMap(inverse_d_.data() + block_size * i));
@@ -266,6 +300,59 @@ class BlockLdltSolver {
     return true;
   }
 
+#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
+  /// The AVX2 update: each column of L(t, i) and of Y_t in one register of 4 (the fourth lane
+  /// reads the next value of L, or lx_'s extra one, and lands in Y's unused fourth row).
+  [[gnu::always_inline]] void update_avx2(int p0, int p1, const Block& yi) {
+    typedef double V4 __attribute__((vector_size(32)));
+    typedef long M4 __attribute__((vector_size(32)));
+    // Eigen's order, row by row (its packet path for rows 0-1, its scalar redux for row 2).
+#define SHEARJAM_SUM3(a, b, c) \
+  __builtin_shuffle(((a) + (b)) + (c), (a) + ((b) + (c)), M4{0, 1, 6, 3})
+#define SHEARJAM_SPLAT(a) \
+  V4 { a, a, a, a }
+    const V4 b00 = SHEARJAM_SPLAT(yi(0, 0)), b10 = SHEARJAM_SPLAT(yi(1, 0)),
+             b20 = SHEARJAM_SPLAT(yi(2, 0)), b01 = SHEARJAM_SPLAT(yi(0, 1)),
+             b11 = SHEARJAM_SPLAT(yi(1, 1)), b21 = SHEARJAM_SPLAT(yi(2, 1)),
+             b02 = SHEARJAM_SPLAT(yi(0, 2)), b12 = SHEARJAM_SPLAT(yi(1, 2)),
+             b22 = SHEARJAM_SPLAT(yi(2, 2));
+#undef SHEARJAM_SPLAT
+    for (int p = p0; p < p1; ++p) {
+      const double* l = lx_.data() + block_size * p;
+      double* t = y_.data() + y_block_size * li_[p];
+      V4 l0, l1, l2, t0, t1, t2;
+      __builtin_memcpy(&l0, l, sizeof l0);
+      __builtin_memcpy(&l1, l + 3, sizeof l1);
+      __builtin_memcpy(&l2, l + 6, sizeof l2);
+      __builtin_memcpy(&t0, t, sizeof t0);
+      __builtin_memcpy(&t1, t + 4, sizeof t1);
+      __builtin_memcpy(&t2, t + 8, sizeof t2);
+      t0 = t0 - SHEARJAM_SUM3(l0 * b00, l1 * b10, l2 * b20);
+      t1 = t1 - SHEARJAM_SUM3(l0 * b01, l1 * b11, l2 * b21);
+      t2 = t2 - SHEARJAM_SUM3(l0 * b02, l1 * b12, l2 * b22);
+      __builtin_memcpy(t, &t0, sizeof t0);
+      __builtin_memcpy(t + 4, &t1, sizeof t1);
+      __builtin_memcpy(t + 8, &t2, sizeof t2);
+    }
+#undef SHEARJAM_SUM3
+  }
+#endif
+
+ public:
+  /// Which update kernel numeric() uses: the best the CPU has, or the portable one (for tests
+  /// and benchmarks; the factors are the same to the bit).
+  enum class Kernel { best, portable };
+  void set_kernel(Kernel k) { kernel_ = k; }
+  /// Whether best means the AVX2 kernel on this CPU.
+  static bool avx2_kernel_available() {
+#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
+    return cpu_has_avx2();
+#else
+    return false;
+#endif
+  }
+
+ private:
   /// inverse = d^-1 of a symmetric 3 x 3 block (its lower triangle read) by Cholesky d = G G^T;
   /// false when a pivot is not > 0 (d not positive definite, or not finite).
   static bool invert_positive_definite(const Block& d, double* inverse) {
@@ -307,6 +394,7 @@ class BlockLdltSolver {
   std::vector<double> y_;                     // numeric(): one block per node
   std::vector<int> pattern_, flag_, filled_;  // numeric(): the reach, marks, blocks made per column
   mutable std::vector<double> work_;          // solve()
+  Kernel kernel_ = Kernel::best;
 };
 
 static_assert(NewtonLinearSolver<BlockLdltSolver>);
