@@ -139,6 +139,30 @@ TEST(SupportFilteredList, ListsAPairThatATurnInPlaceBringsIntoContact) {
   EXPECT_EQ(forces.neighbours().pairs().size(), 1u);  // listed again once it can touch
 }
 
+TEST(SupportFilteredList, KeepsThePairsWithinTheInteractionMarginAndTheWholeCircleListInAShortBox) {
+  // The pair of the test above, its line-of-centres gap 0.4: dropped with skin 0.3 alone, kept
+  // when an interaction margin (lubrication's reach) of 0.2 makes the threshold 0.5; and kept in
+  // a box so short (L = 4 < 2 cell + 4 skin, cell = 2 + 0.3) that the image shifts are not fixed,
+  // where the filter is off.
+  const std::vector<Ellipse> shapes{Ellipse(2.0, 0.5), Ellipse(2.0, 0.5)};
+  const state_type wide{50.0, 0.0, 0.0, 50.0, 0.9, 0.0}, short_box{1.0, 0.0, 0.0, 1.0, 0.9, 0.0};
+  ContactForceField<Ellipse, Hookean, Unbounded> without_margin(shapes, Unbounded{100.0},
+                                                                Hookean({1.0}), 0.3);
+  without_margin.force_rebuild(wide);
+  EXPECT_TRUE(without_margin.neighbours().shifts_cached());
+  EXPECT_EQ(without_margin.neighbours().pairs().size(), 0u);
+  ContactForceField<Ellipse, Hookean, Unbounded> with_margin(shapes, Unbounded{100.0},
+                                                             Hookean({1.0}), 0.3, 0.2);
+  with_margin.force_rebuild(wide);
+  EXPECT_EQ(with_margin.neighbours().pairs().size(), 1u);
+  ContactForceField<Ellipse, Hookean, Unbounded> short_one(shapes, Unbounded{4.0}, Hookean({1.0}),
+                                                           0.3);
+  short_one.force_rebuild(short_box);
+  EXPECT_FALSE(short_one.neighbours().shifts_cached());
+  EXPECT_EQ(short_one.neighbours().pairs().size(), 1u);
+  EXPECT_FALSE(short_one.needs_rebuild(short_box)) << "the angles were not recorded";
+}
+
 template <class Sim>
 state_type run_with_cache(Sim sim, bool cache, int threads, bool gather, double until) {
   sim.system().set_threads(threads, 0);

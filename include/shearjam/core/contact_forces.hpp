@@ -389,11 +389,17 @@ class ContactForceField {
   ///   g = |r| - h_i(r / |r|) - h_j(-r / |r|) > skin + margin,   r = c_j - c_i,
   /// a lower bound of their gap (the signed distance is the max over all directions,
   /// contact_geometry.hpp), and records the particles' angles. A dropped pair stays apart, by
-  /// more than margin, while every body moved by less than skin / 2 and turned by less than
-  /// that over its bounding radius (NeighbourList::outgrown with displacement_since_build), the
-  /// circle list's own criterion with the turns added. The pairs kept keep their order, so the
-  /// sums of the forces add the same contacts in the same order. Poses in visit_poses_.
+  /// more than margin, while every body's displacement plus its turn times its bounding radius
+  /// stays below skin / 2 (NeighbourList::outgrown with displacement_since_build), the circle
+  /// list's own criterion with the turns added. The pairs kept keep their order, so the sums of
+  /// the forces add the same contacts in the same order. Poses in visit_poses_.
+  /// Only while the list's image shifts are fixed (NeighbourList::shifts_cached): in a box so
+  /// short that the pair loop takes the nearest image anew at each evaluation, a pair's other
+  /// image may become the nearest, and the filter vouched for one image only; the circle list
+  /// is kept whole there (the angles are still recorded).
   void keep_pairs_within_support_reach(const state_type& x) {
+    neighbours_.set_reference_angles(n_, [&](std::int32_t i) { return x[3 * i + 2]; });
+    if (!neighbours_.shifts_cached()) return;
     visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
     for (std::int32_t i = 0; i < n_; ++i)
       visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
@@ -413,7 +419,6 @@ class ContactForceField {
                                     : separation::support(wall_shape(pair.j - n_), pose_j, -u);
       return !((d - hi) - hj > keep_below);
     });
-    neighbours_.set_reference_angles(n_, [&](std::int32_t i) { return x[3 * i + 2]; });
   }
 
   /// Calls v(pair, pose_i, shape_j, pose_j, wall) for every listed pair whose bounding circles,
@@ -476,7 +481,9 @@ class ContactForceField {
     double rest = 0.0;  // the entries after the particles' coordinates
     for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) rest += x[k] * 0.0;
     if (threads_ == 1) {
-      if (!(load_poses(shapes, x, 0, n_, true) == 0.0 && rest == 0.0)) {
+      const double finite = load_poses(shapes, x, 0, n_, true);
+      odometers_fresh_ = false;
+      if (!(finite == 0.0 && rest == 0.0)) {
         cache_generation_ = -1;  // the odometers read the bad state: restart them next time
         on_bad_state();
       }
@@ -487,6 +494,7 @@ class ContactForceField {
         bad[t] = load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
       };
       pool().run(load);
+      odometers_fresh_ = false;
       for (int t = 0; t < threads_; ++t) rest += bad[t];
       if (!(rest == 0.0)) {
         cache_generation_ = -1;
@@ -722,6 +730,7 @@ class ContactForceField {
   void restart_certificate_cache() {
     cache_generation_ = neighbours_.generation();
     std::fill(odometer_.begin(), odometer_.end(), 0.0);
+    odometers_fresh_ = true;  // the next loading starts them from its poses
     for (NeighbourPair& pair : neighbours_.pairs())
       pair.warm.apart_until = -std::numeric_limits<float>::infinity();
   }
@@ -740,13 +749,16 @@ class ContactForceField {
       const double xi = x[3 * i], yi = x[3 * i + 1], ti = x[3 * i + 2];
       finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
       if constexpr (cached_certificates) {
-        // The path from the last evaluated pose of this rank (another particle's in the first
-        // evaluation after a restart, which only makes the count larger).
+        // The path from the last evaluated pose of this rank; none in the first loading after
+        // a restart (the last pose may be another particle's, or not finite).
         const Pose& last = body.pose();
         const double turn = Shape::has_orientation ? ti - last.theta : 0.0;
-        odometer_[a] = separation::odometer_advance(
-            odometer_[a], separation::odometer_step(xi - last.centre.x(), yi - last.centre.y(),
-                                                    turn, radius_[i]));
+        odometer_[a] = odometers_fresh_
+                           ? 0.0
+                           : separation::odometer_advance(
+                                 odometer_[a],
+                                 separation::odometer_step(xi - last.centre.x(),
+                                                           yi - last.centre.y(), turn, radius_[i]));
       }
       body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius_[i];
@@ -759,9 +771,12 @@ class ContactForceField {
         const Pose pose = wall_pose(x, w);  // a wall body moves with its wall and never turns
         if constexpr (cached_certificates) {
           const Vec2& last = body_[n_ + w].centre();
-          odometer_[n_ + w] = separation::odometer_advance(
-              odometer_[n_ + w], separation::odometer_step(pose.centre.x() - last.x(),
-                                                           pose.centre.y() - last.y(), 0.0, 0.0));
+          odometer_[n_ + w] =
+              odometers_fresh_ ? 0.0
+                               : separation::odometer_advance(
+                                     odometer_[n_ + w], separation::odometer_step(
+                                                            pose.centre.x() - last.x(),
+                                                            pose.centre.y() - last.y(), 0.0, 0.0));
         }
         body_[n_ + w].set_pose(pose);
         body_[n_ + w].radius = radius_[n_ + w];
@@ -1226,6 +1241,7 @@ class ContactForceField {
   // and the list generation it counts for (-1: restart at the next evaluation).
   std::vector<double> odometer_;
   long cache_generation_ = -1;
+  bool odometers_fresh_ = true;  // restarted since the last loading of the poses
   bool certificate_cache_ = true;
   std::vector<RankedSum> sum_;
   std::vector<Pose> wall_base_;

@@ -31,8 +31,11 @@
 #include <utility>
 #include <vector>
 
-#if defined(__GNUC__) && !defined(__clang__) && (defined(__x86_64__) || defined(__i386__))
-#define SHEARJAM_BLOCK_LDLT_AVX2 1  // numeric() has an AVX2 copy, chosen at run time
+// numeric() has an AVX2 copy, chosen at run time (GCC on x86-64). Not in a build that lets Eigen
+// fuse multiply-adds (-mfma, -march=native): Eigen's portable kernel then rounds otherwise, and
+// the two would not give the same bits.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__FMA__)
+#define SHEARJAM_BLOCK_LDLT_AVX2 1
 #endif
 
 namespace shearjam {
@@ -305,7 +308,7 @@ class BlockLdltSolver {
   /// reads the next value of L, or lx_'s extra one, and lands in Y's unused fourth row).
   [[gnu::always_inline]] void update_avx2(int p0, int p1, const Block& yi) {
     typedef double V4 __attribute__((vector_size(32)));
-    typedef long M4 __attribute__((vector_size(32)));
+    typedef long long M4 __attribute__((vector_size(32)));
     // Eigen's order, row by row (its packet path for rows 0-1, its scalar redux for row 2).
 #define SHEARJAM_SUM3(a, b, c) \
   __builtin_shuffle(((a) + (b)) + (c), (a) + ((b) + (c)), M4{0, 1, 6, 3})
