@@ -400,10 +400,7 @@ class ContactForceField {
   void keep_pairs_within_support_reach(const state_type& x) {
     neighbours_.set_reference_angles(n_, [&](std::int32_t i) { return x[3 * i + 2]; });
     if (!neighbours_.shifts_cached()) return;
-    visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
-    for (std::int32_t i = 0; i < n_; ++i)
-      visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) visit_poses_[n_ + w] = wall_pose(x, w);
+    load_visit_poses(x);
     const double L = boundary_.length(), keep_below = skin_ + margin_;
     neighbours_.retain([&](const NeighbourPair& pair, const PairSlot&) {
       const Pose& pose_i = visit_poses_[pair.i];
@@ -421,17 +418,22 @@ class ContactForceField {
     });
   }
 
+  /// One pose per body of state x in visit_poses_, in the user's order (its orientation's
+  /// sincos once, not once per pair it is in).
+  void load_visit_poses(const state_type& x) {
+    visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
+    for (std::int32_t i = 0; i < n_; ++i)
+      visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
+    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) visit_poses_[n_ + w] = wall_pose(x, w);
+  }
+
   /// Calls v(pair, pose_i, shape_j, pose_j, wall) for every listed pair whose bounding circles,
   /// grown by `reach_margin`, overlap; pose_j is the periodic image nearest to pose_i.
   template <class Visitor>
   void visit_pairs(const std::vector<Shape>& shapes, const state_type& x, double reach_margin,
                    Visitor&& v) {
     const double L = boundary_.length();
-    // One pose per body (its orientation's sincos once, not once per pair it is in).
-    visit_poses_.resize(static_cast<std::size_t>(n_ + n_bottom_ + n_top_));
-    for (std::int32_t i = 0; i < n_; ++i)
-      visit_poses_[i] = make_pose(x[3 * i], x[3 * i + 1], x[3 * i + 2]);
-    for (std::int32_t w = 0; w < n_bottom_ + n_top_; ++w) visit_poses_[n_ + w] = wall_pose(x, w);
+    load_visit_poses(x);
     for (NeighbourPair& pair : neighbours_.pairs()) {
       const std::int32_t i = pair.i, j = pair.j;
       const Pose& pose_i = visit_poses_[i];
@@ -732,7 +734,17 @@ class ContactForceField {
     std::fill(odometer_.begin(), odometer_.end(), 0.0);
     odometers_fresh_ = true;  // the next loading starts them from its poses
     for (NeighbourPair& pair : neighbours_.pairs())
-      pair.warm.apart_until = -std::numeric_limits<float>::infinity();
+      pair.warm.apart_until = WarmStart::nothing_cached;
+  }
+
+  /// Body k's odometer after it moved by (dx, dy) and turned by dtheta since the last loading of
+  /// this rank (bounding radius rho); 0 in the first loading after a restart, whose last pose
+  /// may be another particle's, or not finite.
+  void advance_odometer(std::int32_t k, double dx, double dy, double dtheta, double rho) {
+    odometer_[k] = odometers_fresh_
+                       ? 0.0
+                       : separation::odometer_advance(
+                             odometer_[k], separation::odometer_step(dx, dy, dtheta, rho));
   }
 
   /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
@@ -749,16 +761,9 @@ class ContactForceField {
       const double xi = x[3 * i], yi = x[3 * i + 1], ti = x[3 * i + 2];
       finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
       if constexpr (cached_certificates) {
-        // The path from the last evaluated pose of this rank; none in the first loading after
-        // a restart (the last pose may be another particle's, or not finite).
         const Pose& last = body.pose();
-        const double turn = Shape::has_orientation ? ti - last.theta : 0.0;
-        odometer_[a] = odometers_fresh_
-                           ? 0.0
-                           : separation::odometer_advance(
-                                 odometer_[a],
-                                 separation::odometer_step(xi - last.centre.x(),
-                                                           yi - last.centre.y(), turn, radius_[i]));
+        advance_odometer(a, xi - last.centre.x(), yi - last.centre.y(),
+                         Shape::has_orientation ? ti - last.theta : 0.0, radius_[i]);
       }
       body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius_[i];
@@ -771,12 +776,8 @@ class ContactForceField {
         const Pose pose = wall_pose(x, w);  // a wall body moves with its wall and never turns
         if constexpr (cached_certificates) {
           const Vec2& last = body_[n_ + w].centre();
-          odometer_[n_ + w] =
-              odometers_fresh_ ? 0.0
-                               : separation::odometer_advance(
-                                     odometer_[n_ + w], separation::odometer_step(
-                                                            pose.centre.x() - last.x(),
-                                                            pose.centre.y() - last.y(), 0.0, 0.0));
+          advance_odometer(n_ + w, pose.centre.x() - last.x(), pose.centre.y() - last.y(), 0.0,
+                           0.0);
         }
         body_[n_ + w].set_pose(pose);
         body_[n_ + w].radius = radius_[n_ + w];
@@ -836,8 +837,7 @@ class ContactForceField {
   template <bool Unbranched = false>
   [[gnu::always_inline]] bool certified_apart(NeighbourPair& pair, const PairStart& c,
                                               const Pose& pose_b) {
-    if constexpr (separation::worthwhile<Shape, Shape> ||
-                  separation::worthwhile<Shape, wall_shape_type>) {
+    if constexpr (cached_certificates) {
       if (!Unbranched && cached_apart(pair, c)) return true;
       const RankedBody& a = body_[c.slot.a];
       auto excess = [&](const auto& shape_b) {
@@ -869,7 +869,7 @@ class ContactForceField {
       const float until =
           separation::apart_deadline(odometer_[c.slot.a] + odometer_[c.slot.b], e,
                                      body_[c.slot.a].radius + body_[c.slot.b].radius);
-      pair.warm.apart_until = apart ? until : -std::numeric_limits<float>::infinity();
+      pair.warm.apart_until = apart ? until : WarmStart::nothing_cached;
     }
   }
 

@@ -211,7 +211,7 @@ class NeighbourList {
   /// state: the snapshot holds none, so that it does not depend on when the cache restarted.
   Snapshot snapshot() const {
     Snapshot s{pairs_, ref_x_, ref_y_, ref_theta_, skin_, builds_};
-    for (NeighbourPair& p : s.pairs) p.warm.apart_until = -std::numeric_limits<float>::infinity();
+    for (NeighbourPair& p : s.pairs) p.warm.apart_until = WarmStart::nothing_cached;
     return s;
   }
   /// The pairs come back in their listed order (the force sums do not change); until the next

@@ -48,14 +48,15 @@ class ContactGeometryError : public std::runtime_error {
 struct WarmStart {
   double nx = 1.0, ny = 0.0;
   bool valid = false;
-  float apart_until = -std::numeric_limits<float>::infinity();
+  static constexpr float nothing_cached = -std::numeric_limits<float>::infinity();
+  float apart_until = nothing_cached;
 
   Vec2 normal() const { return {nx, ny}; }
   void store(const Vec2& n) {
     nx = n.x();
     ny = n.y();
     valid = true;
-    apart_until = -std::numeric_limits<float>::infinity();
+    apart_until = nothing_cached;
   }
 };
 static_assert(sizeof(WarmStart) == 3 * sizeof(double));

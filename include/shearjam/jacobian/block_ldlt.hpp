@@ -190,6 +190,19 @@ class BlockLdltSolver {
     return true;
   }
 
+  /// Which update kernel numeric() uses: the best the CPU has, or the portable one (for tests
+  /// and benchmarks; the factors are the same to the bit).
+  enum class Kernel { best, portable };
+  void set_kernel(Kernel k) { kernel_ = k; }
+  /// Whether best means the AVX2 kernel on this CPU.
+  static bool avx2_kernel_available() {
+#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
+    return cpu_has_avx2();
+#else
+    return false;
+#endif
+  }
+
   /// Stored blocks of L (below the diagonal), for reports and tests.
   int factor_blocks() const { return analysed_ ? lp_[nb_] : 0; }
 
@@ -341,21 +354,6 @@ class BlockLdltSolver {
   }
 #endif
 
- public:
-  /// Which update kernel numeric() uses: the best the CPU has, or the portable one (for tests
-  /// and benchmarks; the factors are the same to the bit).
-  enum class Kernel { best, portable };
-  void set_kernel(Kernel k) { kernel_ = k; }
-  /// Whether best means the AVX2 kernel on this CPU.
-  static bool avx2_kernel_available() {
-#if defined(SHEARJAM_BLOCK_LDLT_AVX2)
-    return cpu_has_avx2();
-#else
-    return false;
-#endif
-  }
-
- private:
   /// inverse = d^-1 of a symmetric 3 x 3 block (its lower triangle read) by Cholesky d = G G^T;
   /// false when a pivot is not > 0 (d not positive definite, or not finite).
   static bool invert_positive_definite(const Block& d, double* inverse) {

@@ -219,7 +219,7 @@ template <bool Full, class Job>
     warm.nx = nx[k];  // WarmStart::store(g.normal)
     warm.ny = ny[k];
     warm.valid = true;
-    warm.apart_until = -std::numeric_limits<float>::infinity();
+    warm.apart_until = WarmStart::nothing_cached;
     ContactGeometry& g = out[k];
     if constexpr (!Full) {
       overlapping[k] = f[k] < 0.0;
