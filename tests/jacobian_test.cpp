@@ -357,6 +357,96 @@ void expect_jacobian_matches(Control control) {
   }
 }
 
+// ---- the stiffness at the state just evaluated
+// --------------------------------------------------------
+
+/// A compressed packing of 24 particles between rough walls of the same shape (soft contacts,
+/// many of them, wall ones too), for each shape whose force host records contacts in its own
+/// way (disc pairs inline, ellipse pairs in batches, spherocylinder pairs one by one).
+template <class Shape>
+class StiffnessAtTheEvaluatedState : public ::testing::Test {
+ protected:
+  using System = OverdampedSystem<Shape, Hookean, StokesDrag, RoughWalls<Shape>>;
+  static const std::pair<System, state_type>& packed() {
+    static const std::pair<System, state_type> p = [] {
+      auto sim = testing::walled_scene<Shape, Shape, Dopri5>(
+          24, 3.0, 0.4, 5, {Control::pressure, 0.0, 5.0, 0.0},
+          {.dt = 1e-3, .abs_tol = 1e-6, .rel_tol = 0}, 100.0);
+      sim.advance_to(20.0);
+      std::pair<System, state_type> out{sim.system(), sim.state()};
+      out.first.force_rebuild(out.second);
+      return out;
+    }();
+    return p;
+  }
+};
+using RecordingShapes = ::testing::Types<Disc, Ellipse, Spherocylinder>;
+TYPED_TEST_SUITE(StiffnessAtTheEvaluatedState, RecordingShapes);
+
+TYPED_TEST(StiffnessAtTheEvaluatedState,
+           ReusesTheEvaluationsContactsAndAgreesWithSolvingThemAgain) {
+  // Oracle: the same system without recording, which solves every contact again (from the warm
+  // starts the evaluation left). The reused contacts are the evaluation's solutions, the solved
+  // ones a second solve of the same contacts: the same pairs in the same order, the stiffness to
+  // the contact solver's tolerance.
+  using Sys = typename TestFixture::System;
+  const auto& [packing, x] = TestFixture::packed();
+  Sys recording = packing, solving = packing;
+  recording.set_contact_recording(true);
+  state_type v(x.size());
+  recording.evaluate(x, v, 0.0);
+  solving.evaluate(x, v, 0.0);
+  auto nothing = [](auto&&...) {};
+  ASSERT_TRUE(recording.contact_forces().visit_recorded_contacts(x, nothing));
+  ASSERT_FALSE(solving.contact_forces().visit_recorded_contacts(x, nothing));
+  std::vector<PairStiffness> reused, solved;
+  recording.contact_stiffness(x, true, reused);
+  solving.contact_stiffness(x, true, solved);
+  const std::int32_t n = recording.particle_count();
+  int walls = 0;
+  for (const auto& p : solved) walls += p.j >= n;
+  ASSERT_GT(static_cast<int>(solved.size()), n) << "the packing has too few contacts";
+  ASSERT_GT(walls, 0) << "no wall contact";
+  ASSERT_EQ(reused.size(), solved.size());
+  double scale = 0.0;
+  for (const auto& p : solved) scale = std::max(scale, p.K.cwiseAbs().maxCoeff());
+  for (std::size_t c = 0; c < solved.size(); ++c) {
+    ASSERT_EQ(reused[c].i, solved[c].i) << "contact " << c;
+    ASSERT_EQ(reused[c].j, solved[c].j) << "contact " << c;
+    ASSERT_EQ(reused[c].dof, solved[c].dof) << "contact " << c;
+    EXPECT_NEAR(reused[c].overlap, solved[c].overlap, 1e-12) << "contact " << c;
+    EXPECT_LT((reused[c].K - solved[c].K).cwiseAbs().maxCoeff(), 1e-9 * scale) << "contact " << c;
+  }
+}
+
+TYPED_TEST(StiffnessAtTheEvaluatedState, AtAnyOtherStateSolvesTheContactsThere) {
+  // The record belongs to the state evaluated: moved by 1e-3, the recording system must give
+  // what the one without recording gives (both solve from the same warm starts: the same bits).
+  using Sys = typename TestFixture::System;
+  const auto& [packing, x] = TestFixture::packed();
+  Sys recording = packing, solving = packing;
+  recording.set_contact_recording(true);
+  state_type v(x.size());
+  recording.evaluate(x, v, 0.0);
+  solving.evaluate(x, v, 0.0);
+  state_type moved = x;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  for (std::int32_t i = 0; i < 3 * recording.particle_count(); ++i)
+    moved[static_cast<std::size_t>(i)] += noise(rng);
+  std::vector<PairStiffness> a, b;
+  recording.contact_stiffness(moved, true, a);
+  solving.contact_stiffness(moved, true, b);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_FALSE(a.empty());
+  for (std::size_t c = 0; c < a.size(); ++c) {
+    ASSERT_EQ(a[c].i, b[c].i) << "contact " << c;
+    ASSERT_EQ(a[c].j, b[c].j) << "contact " << c;
+    ASSERT_EQ(a[c].overlap, b[c].overlap) << "contact " << c;
+    ASSERT_EQ(a[c].K, b[c].K) << "contact " << c;
+  }
+}
+
 TEST(BackwardEulerJacobian, StressControlMatchesCentralDifferencesWithTheRankOneWallCoupling) {
   expect_jacobian_matches(Control::stress);
 }

@@ -222,6 +222,11 @@ class OverdampedSystem {
   /// order, with the state entries of its coordinates: particle i -> 3i..3i+2, the top wall's
   /// (x_top, H) for its particles (it moves rigidly; a wall particle does not turn), none for the
   /// bottom wall. geometric = false drops the f hess(delta) part. Warm starts are not changed.
+  /// At the state of the last evaluation, when it recorded its contacts
+  /// (set_contact_recording), the contacts it found are used as they are, normal and overlap
+  /// (a Newton iteration asks for the stiffness where it has just evaluated the forces); at any
+  /// other state the contacts are solved here. The two agree to the contact solver's tolerance,
+  /// not bit for bit.
   void contact_stiffness(const state_type& x, bool geometric, std::vector<PairStiffness>& out) {
     out.clear();
     const Law& law = forces_.contact_law();
@@ -238,6 +243,20 @@ class OverdampedSystem {
       p.overlap = -g.signed_distance;
       out.push_back(p);
     };
+    if (forces_.visit_recorded_contacts(
+            x, [&](const NeighbourPair& pair, const Pose& pose_i, const Pose& pose_j,
+                   const Vec2& normal, double overlap) {
+              ContactGeometry g;
+              g.normal = normal;
+              g.signed_distance = -overlap;
+              if (pair.j < n_) {
+                add(pair, pose_i, particles_.shape[pair.j], pose_j, g);
+              } else if constexpr (has_walls) {
+                add(pair, pose_i, forces_.wall_shape(pair.j - n_), pose_j, g);
+              }
+            })) {
+      return;
+    }
     if constexpr (ContactForceField<Shape, Law, Boundary>::batched_pairs) {
       stiffness_batch(x, add);
     } else {
@@ -252,6 +271,12 @@ class OverdampedSystem {
                           });
     }
   }
+
+  /// Whether evaluations record the contacts they find for contact_stiffness (off by default:
+  /// an explicit variant never records; an implicit stepper turns it on before its first
+  /// evaluation, so that whether a stiffness reuses an evaluation's contacts depends on the
+  /// sequence of evaluations alone, which a resumed run repeats).
+  void set_contact_recording(bool on) { forces_.set_contact_recording(on); }
 
   /// State entries of the coordinates of pair (i, j) (j >= n_: wall body j - n_): particle i ->
   /// 3i..3i+2, a top-wall body -> (x_top, H), a bottom-wall body -> none (-1).

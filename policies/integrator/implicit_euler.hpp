@@ -68,6 +68,7 @@ concept ImplicitSystem = DisplacementRated<Sys> &&
              std::vector<PairStiffness>& k) {
   s.evaluate(x, v, 0.0);
   s.contact_stiffness(x, true, k);
+  s.set_contact_recording(true);
   { cs.drag_terms(std::int32_t{0}, x, 0.0) } -> std::convertible_to<DragTerms>;
   { cs.wall_coupling(x) } -> std::convertible_to<WallCoupling>;
   { s.displacement_since_build(x) } -> std::convertible_to<double>;
@@ -146,7 +147,15 @@ class implicit_euler_stepper {
     auto& sys =
         static_cast<typename boost::numeric::odeint::unwrap_reference<System>::type&>(system);
     const double h = dt;
+    // Every evaluation from here on records its contacts, which the stiffness at the state just
+    // evaluated reuses (OverdampedSystem::contact_stiffness); the start state is evaluated
+    // before its contacts are taken, so that they too come from an evaluation, whatever was
+    // evaluated before this step (a resumed run's first step does the same as the whole run's).
+    sys.set_contact_recording(true);
     if (!have_contacts_) {
+      v_.resize(x.size());
+      sys.evaluate(x, v_, t);
+      ++stats_.evaluations;
       sys.contact_stiffness(x, false, scratch_contacts_);
       contact_set(scratch_contacts_, start_);
       have_contacts_ = true;

@@ -25,12 +25,17 @@
 //   ellipse) is first tested for separation along its last normal (two support functions): a
 //   pair proved apart costs no solve. Exact, since only overlaps make forces here (lubrication,
 //   which needs gaps, calls the geometry itself through visit_pairs).
+// - While recording is on (set_contact_recording: implicit steppers turn it on), each contact
+//   found is kept as its pair, image shift, normal and overlap, so that the contact stiffness at
+//   the state just evaluated reuses it instead of solving the contact again
+//   (visit_recorded_contacts; OverdampedSystem::contact_stiffness).
 // - The threads are a small persistent pool owned by the force field (no thread is created per
 //   step); nothing is allocated per evaluation once the buffers have grown.
 #pragma once
 
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -309,6 +314,51 @@ class ContactForceField {
     return m;
   }
 
+  // ---- contacts of the last evaluation ---------------------------------------------------------
+  /// A contact found by an evaluation while recording is on: what a host that linearises at the
+  /// state it has just evaluated (implicit Euler's contact stiffness) needs of it, so that it
+  /// does not solve the contact geometry a second time.
+  struct RecordedContact {
+    std::uint32_t pair = 0;  // its index in the pair list
+    double shift = 0.0;      // the image of b nearest to a is b shifted by -shift in x
+    Vec2 normal{1.0, 0.0};   // unit normal from a to b
+    double overlap = 0.0;    // > 0, length units
+  };
+  /// Whether compute() records the contacts it finds (off by default: a host that never asks
+  /// for them, any explicit variant, pays one untaken branch per contact).
+  void set_contact_recording(bool on) {
+    if (on == record_contacts_) return;
+    record_contacts_ = on;
+    recorded_ = false;
+  }
+  bool contact_recording() const { return record_contacts_; }
+  /// Calls v(pair, pose_i, pose_j, normal, overlap) for every contact of the last evaluation, in
+  /// pair order (pose_j the image of j nearest to i, as visit_pairs gives it), and returns true,
+  /// when that evaluation completed with recording on, at this very state x (bit for bit), and
+  /// the list has not changed since; otherwise returns false without a call.
+  template <class Visitor>
+  bool visit_recorded_contacts(const state_type& x, Visitor&& v) const {
+    if (!recorded_ || recorded_generation_ != neighbours_.generation() ||
+        x.size() != recorded_state_.size() ||
+        !std::equal(x.begin(), x.end(), recorded_state_.begin(), [](double a, double b) {
+          return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+        }))
+      return false;
+    const auto& pairs = neighbours_.pairs();
+    const auto& slots = neighbours_.slots();
+    for (const auto& part : contact_record_) {
+      for (const RecordedContact& c : part) {
+        const PairSlot& slot = slots[c.pair];
+        const Pose pose_a = body_[slot.a].pose();
+        Pose pose_b = body_[slot.b].pose();
+        pose_b.centre.x() -= c.shift;
+        v(pairs[c.pair], static_cast<const Pose&>(pose_a), static_cast<const Pose&>(pose_b),
+          c.normal, c.overlap);
+      }
+    }
+    return true;
+  }
+
   // ---- neighbour list ------------------------------------------------------------------------
   /// Rebuild the list when the bodies outgrew it (needs_rebuild). Between steps only, never
   /// inside a stepper stage. Returns true when it rebuilt.
@@ -476,7 +526,12 @@ class ContactForceField {
   void compute(const std::vector<Shape>& shapes, const state_type& x, EvaluationRecord& rec,
                OnRecord&& on_record, PerParticle&& per_particle, OnBadState&& on_bad_state) {
     sums_pending_ = false;  // the ranked sums are about to be overwritten
+    recorded_ = false;
     prepare();
+    if (record_contacts_) {
+      contact_record_.resize(static_cast<std::size_t>(threads_));
+      for (auto& part : contact_record_) part.clear();
+    }
     const std::int32_t P = static_cast<std::int32_t>(neighbours_.pairs().size());
     const std::int32_t blocks = static_cast<std::int32_t>((P + block_pairs - 1) / block_pairs);
     // v * 0 is 0 for a finite v and NaN otherwise (so is a sum of such products).
@@ -516,6 +571,11 @@ class ContactForceField {
       rec.contacts_wall += s.contacts_wall;
       rec.force_top += Vec2{s.top_x, s.top_y};
       rec.force_bottom += Vec2{s.bottom_x, s.bottom_y};
+    }
+    if (record_contacts_) {
+      recorded_state_.assign(x.begin(), x.end());
+      recorded_generation_ = neighbours_.generation();
+      recorded_ = true;
     }
     on_record(static_cast<const EvaluationRecord&>(rec));
     if constexpr (!std::same_as<std::remove_cvref_t<PerParticle>, NoParticleCallback>) {
@@ -580,9 +640,15 @@ class ContactForceField {
            bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
            bytes(odometer_) + bytes(shapes_) + bytes(sum_) + bytes(block_stats_) +
            bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) +
-           bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) +
-           batch_scratch_.size() * BatchScratch::bytes() +
+           bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
+           recorded_contacts_bytes() + batch_scratch_.size() * BatchScratch::bytes() +
            reach_scratch_.size() * block_pairs * sizeof(PairStart);
+  }
+
+  std::size_t recorded_contacts_bytes() const {
+    std::size_t b = 0;
+    for (const auto& part : contact_record_) b += part.capacity() * sizeof(RecordedContact);
+    return b;
   }
 
   /// Pose of wall body w (0.. bottom, then top) for a state x: its stored pose (axis made once,
@@ -646,6 +712,7 @@ class ContactForceField {
     double overlap_sum = 0.0, overlap_max = 0.0;
     long contacts_flowing = 0, contacts_wall = 0;
     double top_x = 0.0, top_y = 0.0, bottom_x = 0.0, bottom_y = 0.0;
+    std::vector<RecordedContact>* record = nullptr;  // the thread's contacts (recording on)
   };
   /// A contribution held back because an earlier chunk adds to the same particle.
   struct Deferred {
@@ -878,6 +945,8 @@ class ContactForceField {
                                            const ContactGeometry& g) {
     const double delta = -g.signed_distance;
     const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
+    if (s.record) [[unlikely]]
+      s.record->push_back({c.pair, c.shift, g.normal, delta});
     double ta = 0.0, tb = 0.0;
     if constexpr (contact_torques) {
       ta = cross(g.contact_point - body_[c.slot.a].centre(), f);
@@ -895,6 +964,7 @@ class ContactForceField {
     const bool gather = static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
+      if (record_contacts_) s.record = &contact_record_[static_cast<std::size_t>(t)];
       const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
       const std::size_t p1 = std::min(P, p0 + block_pairs);
       if constexpr (batched_pairs) {
@@ -1002,7 +1072,10 @@ class ContactForceField {
       return;
     }
     const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
-    const Vec2 f = law_.force(delta) * Vec2{c.dx / dist, c.dy / dist};  // force on j
+    const Vec2 n{c.dx / dist, c.dy / dist};
+    const Vec2 f = law_.force(delta) * n;  // force on j
+    if (s.record) [[unlikely]]
+      s.record->push_back({c.pair, c.shift, n, delta});
     add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
   }
 
@@ -1262,6 +1335,12 @@ class ContactForceField {
                                                     : axes_certificate ? 13
                                                                        : 15);
   long prepared_generation_ = -1;
+  // Contacts of the last evaluation, per thread in pair order (set_contact_recording), and the
+  // state and list they were found for.
+  bool record_contacts_ = false, recorded_ = false;
+  long recorded_generation_ = -1;
+  std::vector<std::vector<RecordedContact>> contact_record_;
+  std::vector<double> recorded_state_;
   PoolHolder pool_;
 };
 
