@@ -144,6 +144,42 @@ TYPED_TEST(PairStiffnessTest, ForceAndStiffnessAreMinusTheFirstAndSecondDerivati
   }
 }
 
+template <class S>
+class SupportDerivativesTest : public ::testing::Test {};
+using SupportShapes = ::testing::Types<Disc, Ellipse, Spherocylinder>;
+TYPED_TEST_SUITE(SupportDerivativesTest, SupportShapes);
+
+TYPED_TEST(SupportDerivativesTest, BothFormsAreTheCentralDifferencesOfTheSupportFunction) {
+  // Oracle: h(phi) = support(n(phi), theta) differenced in phi (step 1e-4: truncation about
+  // 1e-9, round-off about 1e-8 in the second difference), at random normals and orientations
+  // away from a spherocylinder's flank normals (where its h is not differentiable). The angle
+  // form and the trig-free form (n and the unit axis) must both match it.
+  using S = TypeParam;
+  static_assert(has_trig_free_support_derivatives<S>);
+  const S s = make_shape<S>(1.3, 3.0);
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> angle(-pi, pi);
+  const double eps = 1e-4;
+  auto h = [&](double phi, double theta) { return s.support(unit(phi), theta); };
+  int checked = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double phi = angle(rng), theta = angle(rng);
+    if (std::abs(std::cos(phi - theta)) < 0.05) continue;
+    const double d1 = (h(phi + eps, theta) - h(phi - eps, theta)) / (2.0 * eps);
+    const double d2 =
+        (h(phi + eps, theta) - 2.0 * h(phi, theta) + h(phi - eps, theta)) / (eps * eps);
+    const SupportDerivatives by_angle = s.support_derivatives(phi, theta);
+    const SupportDerivatives trig_free = s.support_derivatives_along(unit(phi), unit(theta));
+    for (const SupportDerivatives& d : {by_angle, trig_free}) {
+      EXPECT_NEAR(d.h, h(phi, theta), 1e-14) << "phi " << phi << ", theta " << theta;
+      EXPECT_NEAR(d.dh, d1, 1e-7) << "phi " << phi << ", theta " << theta;
+      EXPECT_NEAR(d.d2h, d2, 1e-5) << "phi " << phi << ", theta " << theta;
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 150);
+}
+
 TEST(PairStiffness, DiscPairMatchesTheClosedForm) {
   // U = k delta^2 / 2, delta = R - |r|: K_rr = k n n^T - k delta (I - n n^T) / |r| on c_j.
   const Hookean law({2.0});

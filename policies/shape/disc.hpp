@@ -26,6 +26,9 @@ struct Disc {
   SupportDerivatives support_derivatives(double /*phi*/, double /*theta*/) const {
     return {diameter / 2.0, 0.0, 0.0};
   }
+  SupportDerivatives support_derivatives_along(const Vec2& /*n*/, const Vec2& /*e*/) const {
+    return {diameter / 2.0, 0.0, 0.0};
+  }
   double radius_of_curvature(const Vec2& /*n*/, double /*theta*/) const { return diameter / 2.0; }
   static Vec2 orientation(double theta) { return unit(theta); }
 };

@@ -52,6 +52,21 @@ struct Ellipse {
     const double h2 = (0.5 * g2 - h1 * h1) / h;
     return {h, h1, h2};
   }
+  /// The same at the normal n = (cos phi, sin phi) of a body with unit axis e = (cos theta,
+  /// sin theta), without trigonometry: psi = phi - theta has cos psi = n.e and sin psi = e x n,
+  /// so cos 2 psi = cos^2 psi - sin^2 psi and sin 2 psi = 2 sin psi cos psi.
+  SupportDerivatives support_derivatives_along(const Vec2& n, const Vec2& e) const {
+    const double A = 0.25 * a * a, B = 0.25 * b * b;
+    const double c = n.dot(e), s = cross(e, n);
+    const double c2 = c * c - s * s, s2 = 2.0 * s * c;
+    const double g = 0.5 * (A + B) + 0.5 * (A - B) * c2;  // h^2
+    const double g1 = -(A - B) * s2;
+    const double g2 = -2.0 * (A - B) * c2;
+    const double h = std::sqrt(g);
+    const double h1 = 0.5 * g1 / h;
+    const double h2 = (0.5 * g2 - h1 * h1) / h;
+    return {h, h1, h2};
+  }
   double radius_of_curvature(const Vec2& n, double theta) const {
     const double h = support(n, theta);
     return (a * a * b * b / 16.0) / (h * h * h);

@@ -33,9 +33,19 @@ concept ShapePolicy = requires(const S& s, const Vec2& n, double phi, double the
   { s.support(n, theta) } -> std::convertible_to<double>;
   { s.support_point(n, theta) } -> std::convertible_to<Vec2>;
   { s.support_derivatives(phi, theta) } -> std::convertible_to<SupportDerivatives>;
+  // Optional, support_derivatives_along(n, e): the same at the normal n of a body with unit
+  // axis e, without trigonometry (the Jacobian uses it where a shape offers it;
+  // has_trig_free_support_derivatives).
   // radius of curvature at the surface point whose outward normal is n; +infinity on a flat face.
   { s.radius_of_curvature(n, theta) } -> std::convertible_to<double>;
   { S::orientation(theta) } -> std::convertible_to<Vec2>;
+};
+
+/// Whether shape S gives its support derivatives from the normal and the body's axis
+/// (support_derivatives_along), so that a caller holding both needs no angle.
+template <class S>
+concept has_trig_free_support_derivatives = requires(const S& s, const Vec2& n, const Vec2& e) {
+  { s.support_derivatives_along(n, e) } -> std::convertible_to<SupportDerivatives>;
 };
 
 }  // namespace shearjam

@@ -52,6 +52,14 @@ struct Spherocylinder {
     const double sign = c >= 0.0 ? 1.0 : -1.0;
     return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
   }
+  /// The same at the normal n of a body with unit axis e, without trigonometry (cos psi = n.e,
+  /// sin psi = e x n, psi = phi - theta).
+  SupportDerivatives support_derivatives_along(const Vec2& n, const Vec2& e) const {
+    const double c = n.dot(e), s = cross(e, n);
+    const double half = 0.5 * (a - b);
+    const double sign = c >= 0.0 ? 1.0 : -1.0;
+    return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
+  }
   /// True when n is normal to a flank of a body with unit axis e (never for a = b: no flanks).
   bool is_flank_normal(const Vec2& n, const Vec2& e) const {
     return a > b && std::abs(n.dot(e)) <= flank_normal_tolerance;

@@ -325,7 +325,7 @@ class ContactForceField {
     double overlap = 0.0;    // > 0, length units
   };
   /// Whether compute() records the contacts it finds (off by default: a host that never asks
-  /// for them, any explicit variant, pays one untaken branch per contact).
+  /// for them, any explicit variant, runs the pair loop compiled without recording).
   void set_contact_recording(bool on) {
     if (on == record_contacts_) return;
     record_contacts_ = on;
@@ -544,7 +544,10 @@ class ContactForceField {
         cache_generation_ = -1;  // the odometers read the bad state: restart them next time
         on_bad_state();
       }
-      pairs_in_blocks<false>(0, blocks, 0, 0);
+      if (record_contacts_)
+        pairs_in_blocks<false, true>(0, blocks, 0, 0);
+      else
+        pairs_in_blocks<false, false>(0, blocks, 0, 0);
     } else {
       double bad[max_threads] = {};
       auto load = [&](int t) {
@@ -558,7 +561,10 @@ class ContactForceField {
         on_bad_state();
       }
       auto pairs = [&](int t) {
-        pairs_in_blocks<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
+        if (record_contacts_)
+          pairs_in_blocks<true, true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
+        else
+          pairs_in_blocks<true, false>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
       pool().run(pairs);
       apply_deferred();
@@ -941,12 +947,12 @@ class ContactForceField {
   }
 
   /// Force and torques of an overlapping pair from its geometry, added as add_contact does.
+  template <bool Recording>
   [[gnu::always_inline]] void add_geometry(BlockStats& s, const PairStart& c, const Vec2& centre_b,
                                            const ContactGeometry& g) {
     const double delta = -g.signed_distance;
     const Vec2 f = law_.force(delta) * g.normal;  // force on j; -f on i
-    if (s.record) [[unlikely]]
-      s.record->push_back({c.pair, c.shift, g.normal, delta});
+    if constexpr (Recording) s.record->push_back({c.pair, c.shift, g.normal, delta});
     double ta = 0.0, tb = 0.0;
     if constexpr (contact_torques) {
       ta = cross(g.contact_point - body_[c.slot.a].centre(), f);
@@ -956,27 +962,33 @@ class ContactForceField {
   }
 
   /// The pair loop over blocks [k0, k1) on thread t. Deferring: contributions flagged in
-  /// defer_mask_ go to defer_buffer_ from index d, in pair order.
-  template <bool Deferring>
+  /// defer_mask_ go to defer_buffer_ from index d, in pair order. Recording: each contact is
+  /// also kept in the thread's contact_record_ (a loop of its own, so that the loop without
+  /// recording is the one it was: a run-time test per contact made the disc scene's loop
+  /// slower, measured).
+  template <bool Deferring, bool Recording>
   void pairs_in_blocks(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
     const std::size_t P = pairs.size();
     const bool gather = static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
-      if (record_contacts_) s.record = &contact_record_[static_cast<std::size_t>(t)];
+      if constexpr (Recording) s.record = &contact_record_[static_cast<std::size_t>(t)];
       const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
       const std::size_t p1 = std::min(P, p0 + block_pairs);
       if constexpr (batched_pairs) {
-        batched_block<Deferring>(p0, p1, d, gather, batch_scratch_[static_cast<std::size_t>(t)], s);
+        batched_block<Deferring, Recording>(p0, p1, d, gather,
+                                            batch_scratch_[static_cast<std::size_t>(t)], s);
       } else if constexpr (disc_pairs) {
         PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
-        reach_block<Deferring>(p0, p1, d, gather, scratch, s,
-                               [&](BlockStats& b, const PairStart& c) { disc_pair(b, c); });
+        reach_block<Deferring>(
+            p0, p1, d, gather, scratch, s,
+            [&](BlockStats& b, const PairStart& c) { disc_pair<Recording>(b, c); });
       } else {
         PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
-        reach_block<Deferring>(p0, p1, d, gather, scratch, s,
-                               [&](BlockStats& b, const PairStart& c) { general_pair(b, c); });
+        reach_block<Deferring>(
+            p0, p1, d, gather, scratch, s,
+            [&](BlockStats& b, const PairStart& c) { general_pair<Recording>(b, c); });
       }
       block_stats_[static_cast<std::size_t>(k)] = s;
     }
@@ -985,6 +997,7 @@ class ContactForceField {
   /// A pair whose bounding circles overlap, by the shapes' contact geometry: unless the
   /// separation certificate proves it apart, its overlap-only contact call and, if it overlaps,
   /// its force and torques.
+  template <bool Recording>
   [[gnu::always_inline]] void general_pair(BlockStats& s, const PairStart& c) {
     const Pose pose_b = image_pose(c);
     NeighbourPair& pair = neighbours_.pairs()[c.pair];
@@ -996,7 +1009,7 @@ class ContactForceField {
                          : contact_if_overlapping(a.shape(), a.pose(), body_[c.slot.b].shape(),
                                                   pose_b, &pair.warm, g)))
       return;
-    add_geometry(s, c, pose_b.centre, g);
+    add_geometry<Recording>(s, c, pose_b.centre, g);
   }
 
   /// The pairs [p0, p1) whose bounding circles overlap, each handed to evaluate(s, c) in pair
@@ -1065,17 +1078,17 @@ class ContactForceField {
   /// s = |r| - r_a - r_b with the ranked radii, n = r / |r|. No shape, pair record or warm start
   /// is touched (a disc's warm start is read only for concentric discs, which take the general
   /// path, as does a NaN distance).
+  template <bool Recording>
   [[gnu::always_inline]] void disc_pair(BlockStats& s, const PairStart& c) {
     const double dist = std::sqrt(c.d2);
     if (!(dist > 0.0)) [[unlikely]] {
-      general_pair(s, c);
+      general_pair<Recording>(s, c);
       return;
     }
     const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
     const Vec2 n{c.dx / dist, c.dy / dist};
     const Vec2 f = law_.force(delta) * n;  // force on j
-    if (s.record) [[unlikely]]
-      s.record->push_back({c.pair, c.shift, n, delta});
+    if constexpr (Recording) s.record->push_back({c.pair, c.shift, n, delta});
     add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
   }
 
@@ -1111,7 +1124,7 @@ class ContactForceField {
   /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
   /// another shape) by the scalar call, then every overlapping candidate added in pair order.
   /// gather: the candidates are picked without a branch on the two tests (as in reach_block).
-  template <bool Deferring>
+  template <bool Deferring, bool Recording>
   void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, bool gather, BatchScratch& b,
                      BlockStats& s) {
     auto& pairs = neighbours_.pairs();
@@ -1177,8 +1190,8 @@ class ContactForceField {
           static_cast<std::size_t>(cand.result >= 0 ? cand.result : -1 - cand.result);
       const bool overlapping = cand.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
       if (!overlapping) continue;
-      add_geometry(s, cand.start, cand.centre_b,
-                   cand.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
+      add_geometry<Recording>(s, cand.start, cand.centre_b,
+                              cand.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
     }
   }
 

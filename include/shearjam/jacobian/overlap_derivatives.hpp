@@ -28,6 +28,10 @@
 // spherocylinder_pairs.hpp (|relative angle| below about 0.01 rad) makes the torque differ from
 // this gradient there.
 //
+// The support derivatives are taken from n and the bodies' axes where the shapes offer that
+// form (support_derivatives_along: cos psi = n.e, sin psi = e x n), so a contact costs no
+// atan2 and no sincos; other shapes are read at phi = atan2(n).
+//
 // Units: lengths for delta; per radian for the angles.
 #pragma once
 
@@ -58,6 +62,17 @@ bool normal_locked_to_flank(const S& s, const Vec2& n, const Pose& p) {
     return false;
 }
 
+/// Support derivatives of body s (pose p) at the normal n: from n and the pose's axis where the
+/// shape offers that form (no trigonometry; has_trig_free_support_derivatives), else at the
+/// angle phi = atan2(n) with the pose's theta.
+template <class S>
+SupportDerivatives support_derivatives_at(const S& s, const Vec2& n, const Pose& p) {
+  if constexpr (has_trig_free_support_derivatives<S>)
+    return s.support_derivatives_along(n, p.axis);
+  else
+    return s.support_derivatives(std::atan2(n.y(), n.x()), p.theta);
+}
+
 }  // namespace detail
 
 /// Derivatives of the overlap of the contact g (from contact(si, pose_i, sj, pose_j)); pose_j is
@@ -68,12 +83,11 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
                                        const Pose& pose_j, const ContactGeometry& g) {
   const Vec2 n = g.normal, t = perp(n);
   const Vec2 r = pose_j.centre - pose_i.centre;
-  const double phi = std::atan2(n.y(), n.x());
   const bool lock_i = detail::normal_locked_to_flank(si, n, pose_i);
   const bool lock_j = !lock_i && detail::normal_locked_to_flank(sj, n, pose_j);
   // Support values at phi; a locked body contributes its constant cap radius only.
-  SupportDerivatives hi = si.support_derivatives(phi, pose_i.theta);
-  SupportDerivatives hj = sj.support_derivatives(phi, pose_j.theta);
+  SupportDerivatives hi = detail::support_derivatives_at(si, n, pose_i);
+  SupportDerivatives hj = detail::support_derivatives_at(sj, n, pose_j);
   if (lock_i) hi.dh = hi.d2h = 0.0;
   if (lock_j) hj.dh = hj.d2h = 0.0;
   if constexpr (!SI::has_orientation) hi.dh = hi.d2h = 0.0;
