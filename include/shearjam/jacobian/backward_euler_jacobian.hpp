@@ -71,17 +71,17 @@ class BackwardEulerMatrix {
     const std::size_t n = z.size();
     free_ = free_entries(n, wc);
     sys.contact_stiffness(z, geometric, contacts_);
-    make_contact_set();
     // The pattern is kept while it covers every touching pair (pairs that came apart stay in it
     // as zeros); otherwise it is made again (make_pattern_set).
     const bool same_layout = n == size_ && free_ == pattern_free_;
-    const bool covers = same_layout && std::includes(pattern_set_.begin(), pattern_set_.end(),
-                                                     contact_set_.begin(), contact_set_.end());
+    const bool covers = same_layout && find_pattern_pairs();
     if (!covers) {
+      make_contact_set();
       make_pattern_set(same_layout);
       size_ = n;
       pattern_free_ = free_;
       build_pattern(sys);
+      find_pattern_pairs();  // all of them now
     } else if (!solver_.analysed()) {
       build_pattern(sys);  // a copy or a recalled pattern: the same pattern, the same ordering
     }
@@ -102,17 +102,20 @@ class BackwardEulerMatrix {
       at(w, w) += wc.x_top_free() ? wc.zeta_x / h : 1.0;
       at(w + 1, w + 1) += wc.height_free() ? wc.zeta_H / h : 1.0;
     }
+    // Each contact's block: entry (a, b) of K into its stored offset (-1: a coordinate that is
+    // not a free state entry, or the upper triangle), in the order a, then b; a top-wall pair's
+    // x_top row (coordinate a = 3) also into k.
     const int w = 3 * N;
-    for (const PairStiffness& p : contacts_) {
-      const std::array<int, 36>& slot = pair_slots(p);
-      for (int a = 0; a < 6; ++a) {
-        const int da = p.dof[a];
-        if (da < 0 || !free_[da]) continue;
+    for (std::size_t c = 0; c < contacts_.size(); ++c) {
+      const PairStiffness& p = contacts_[c];
+      const std::array<int, 36>& slot = pair_slots(p, pattern_pair_[c]);
+      for (int a = 0; a < 6; ++a)
+        for (int b = 0; b < 6; ++b)
+          if (slot[6 * a + b] >= 0) value[slot[6 * a + b]] += p.K(a, b);
+      if (coupled_ && p.dof[3] == w && free_[w]) {
         for (int b = 0; b < 6; ++b) {
           const int db = p.dof[b];
-          if (db < 0 || !free_[db]) continue;
-          if (da >= db) value[slot[6 * a + b]] += p.K(a, b);
-          if (coupled_ && da == w) k_[db] += p.K(a, b);
+          if (db >= 0 && free_[db]) k_[db] += p.K(3, b);
         }
       }
     }
@@ -284,14 +287,25 @@ class BackwardEulerMatrix {
     ++pattern_builds_;
   }
 
-  /// The entry offsets of touching pair p's block: those of its pair in the pattern (which
-  /// covers every touching pair), its state entries checked against the pattern's.
-  const std::array<int, 36>& pair_slots(const PairStiffness& p) const {
-    const std::pair<std::int32_t, std::int32_t> key{p.i, p.j};
-    const auto it = std::lower_bound(pattern_set_.begin(), pattern_set_.end(), key);
-    const auto q = static_cast<std::size_t>(it - pattern_set_.begin());
-    if (it == pattern_set_.end() || *it != key || pattern_dofs_[q] != p.dof)
-      throw std::logic_error("BackwardEulerMatrix: a contact outside the pattern");
+  /// Where each touching pair of the last assembly is in the pattern (pattern_pair_, by
+  /// binary search); false when one is not (the pattern must be made again).
+  bool find_pattern_pairs() {
+    pattern_pair_.resize(contacts_.size());
+    for (std::size_t c = 0; c < contacts_.size(); ++c) {
+      const std::pair<std::int32_t, std::int32_t> key{contacts_[c].i, contacts_[c].j};
+      const auto it = std::lower_bound(pattern_set_.begin(), pattern_set_.end(), key);
+      if (it == pattern_set_.end() || *it != key) return false;
+      pattern_pair_[c] = static_cast<std::size_t>(it - pattern_set_.begin());
+    }
+    return true;
+  }
+  /// The entry offsets of touching pair p's block: those of its pair q in the pattern, its
+  /// state entries checked against the pattern's.
+  const std::array<int, 36>& pair_slots(const PairStiffness& p, std::size_t q) const {
+    const std::array<std::int32_t, 6>& d = pattern_dofs_[q];
+    bool same = pattern_set_[q] == std::pair<std::int32_t, std::int32_t>{p.i, p.j};
+    for (int k = 0; k < 6; ++k) same &= d[k] == p.dof[k];
+    if (!same) throw std::logic_error("BackwardEulerMatrix: a contact outside the pattern");
     return pattern_slots_[q];
   }
 
@@ -320,6 +334,7 @@ class BackwardEulerMatrix {
   std::vector<char> free_, pattern_free_;
   std::vector<PairStiffness> contacts_;
   std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_, union_set_;
+  std::vector<std::size_t> pattern_pair_;  // each contact's pair in pattern_set_
   std::vector<Eigen::Triplet<double, int>> triplets_;
   // Per pattern: each particle's diagonal-block offsets, each pattern pair's state entries and
   // block offsets (build_pattern).
