@@ -77,11 +77,12 @@ class BackwardEulerMatrix {
     const bool covers = same_layout && find_pattern_pairs();
     if (!covers) {
       make_contact_set();
-      make_pattern_set(same_layout);
       size_ = n;
+      make_pattern_set(same_layout);
       pattern_free_ = free_;
       build_pattern(sys);
-      find_pattern_pairs();  // all of them now
+      if (!find_pattern_pairs())
+        throw std::logic_error("BackwardEulerMatrix: a new pattern misses a contact");
     } else if (!solver_.analysed()) {
       build_pattern(sys);  // a copy or a recalled pattern: the same pattern, the same ordering
     }
@@ -177,6 +178,7 @@ class BackwardEulerMatrix {
     size_ = 0;
     pattern_free_.clear();
     pattern_set_.clear();
+    pattern_row_.clear();
     if (m.empty()) return;
     if (m.size() < 3 || m[0] <= 0 || m[1] < 0 || m[2] < 0) bad();
     const auto n = static_cast<std::size_t>(m[0]), nf = static_cast<std::size_t>(m[1]),
@@ -197,6 +199,7 @@ class BackwardEulerMatrix {
     size_ = n;
     pattern_free_ = std::move(f);
     pattern_set_ = std::move(set);
+    index_pattern_rows();
   }
 
   /// How often the pattern (and its ordering and symbolic analysis) was made.
@@ -221,10 +224,21 @@ class BackwardEulerMatrix {
       if (static_cast<double>(union_set_.size()) <=
           (1.0 + pattern_slack_) * static_cast<double>(contact_set_.size())) {
         pattern_set_.swap(union_set_);
+        index_pattern_rows();
         return;
       }
     }
     pattern_set_ = contact_set_;
+    index_pattern_rows();
+  }
+  /// Where each particle's pairs (i, j) begin in pattern_set_ (sorted by i, then j): those of i
+  /// are pattern_set_[pattern_row_[i], pattern_row_[i + 1]).
+  void index_pattern_rows() {
+    const std::size_t rows = size_ / 3 + 1;
+    pattern_row_.assign(rows + 1, 0);
+    for (const auto& [i, j] : pattern_set_)
+      if (static_cast<std::size_t>(i) < rows) ++pattern_row_[static_cast<std::size_t>(i) + 1];
+    for (std::size_t r = 0; r < rows; ++r) pattern_row_[r + 1] += pattern_row_[r];
   }
 
   /// The touching pairs of the last assembly as a sorted set of (i, j).
@@ -287,15 +301,19 @@ class BackwardEulerMatrix {
     ++pattern_builds_;
   }
 
-  /// Where each touching pair of the last assembly is in the pattern (pattern_pair_, by
-  /// binary search); false when one is not (the pattern must be made again).
+  /// Where each touching pair of the last assembly is in the pattern (pattern_pair_, among
+  /// the few pairs of its particle i); false when one is not (the pattern must be made again).
   bool find_pattern_pairs() {
     pattern_pair_.resize(contacts_.size());
+    const std::size_t rows = pattern_row_.empty() ? 0 : pattern_row_.size() - 1;
     for (std::size_t c = 0; c < contacts_.size(); ++c) {
-      const std::pair<std::int32_t, std::int32_t> key{contacts_[c].i, contacts_[c].j};
-      const auto it = std::lower_bound(pattern_set_.begin(), pattern_set_.end(), key);
-      if (it == pattern_set_.end() || *it != key) return false;
-      pattern_pair_[c] = static_cast<std::size_t>(it - pattern_set_.begin());
+      const auto i = static_cast<std::size_t>(contacts_[c].i);
+      if (i >= rows) return false;
+      std::size_t q = pattern_row_[i];
+      const std::size_t end = pattern_row_[i + 1];
+      while (q < end && pattern_set_[q].second != contacts_[c].j) ++q;
+      if (q == end) return false;
+      pattern_pair_[c] = q;
     }
     return true;
   }
@@ -335,6 +353,7 @@ class BackwardEulerMatrix {
   std::vector<PairStiffness> contacts_;
   std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_, union_set_;
   std::vector<std::size_t> pattern_pair_;  // each contact's pair in pattern_set_
+  std::vector<std::size_t> pattern_row_;   // index_pattern_rows
   std::vector<Eigen::Triplet<double, int>> triplets_;
   // Per pattern: each particle's diagonal-block offsets, each pattern pair's state entries and
   // block offsets (build_pattern).
