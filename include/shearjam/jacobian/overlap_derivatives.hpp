@@ -115,7 +115,10 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
           "overlap_derivatives: the common normal is not a strict maximum (f'' = " +
           std::to_string(fphiphi) + "): no second derivative");
     ds = fq;
-    d2s = fqq - (fqphi * fqphi.transpose()) / fphiphi;
+    // -f_qphi f_phiq / f_phiphi = v v^T with v = f_qphi / sqrt(-f_phiphi): exactly symmetric,
+    // and one division per contact instead of 36.
+    const Vector6d v = fqphi * (1.0 / std::sqrt(-fphiphi));
+    d2s = fqq + v * v.transpose();
   }
   OverlapDerivatives d;
   d.gradient = -ds;
