@@ -415,6 +415,16 @@ class StiffnessAtTheEvaluatedState : public ::testing::Test {
     }();
     return p;
   }
+  /// Two copies of the packing evaluated at its state: one recording its contacts, one not.
+  static std::pair<System, System> evaluated() {
+    const auto& [packing, x] = packed();
+    std::pair<System, System> s{packing, packing};
+    s.first.set_contact_recording(true);
+    state_type v(x.size());
+    s.first.evaluate(x, v, 0.0);
+    s.second.evaluate(x, v, 0.0);
+    return s;
+  }
 };
 using RecordingShapes = ::testing::Types<Disc, Ellipse, Spherocylinder>;
 TYPED_TEST_SUITE(StiffnessAtTheEvaluatedState, RecordingShapes);
@@ -425,13 +435,8 @@ TYPED_TEST(StiffnessAtTheEvaluatedState,
   // starts the evaluation left). The reused contacts are the evaluation's solutions, the solved
   // ones a second solve of the same contacts: the same pairs in the same order, the stiffness to
   // the contact solver's tolerance.
-  using Sys = typename TestFixture::System;
-  const auto& [packing, x] = TestFixture::packed();
-  Sys recording = packing, solving = packing;
-  recording.set_contact_recording(true);
-  state_type v(x.size());
-  recording.evaluate(x, v, 0.0);
-  solving.evaluate(x, v, 0.0);
+  const state_type& x = TestFixture::packed().second;
+  auto [recording, solving] = TestFixture::evaluated();
   auto nothing = [](auto&&...) {};
   ASSERT_TRUE(recording.contact_forces().visit_recorded_contacts(x, nothing));
   ASSERT_FALSE(solving.contact_forces().visit_recorded_contacts(x, nothing));
@@ -458,13 +463,8 @@ TYPED_TEST(StiffnessAtTheEvaluatedState,
 TYPED_TEST(StiffnessAtTheEvaluatedState, AtAnyOtherStateSolvesTheContactsThere) {
   // The record belongs to the state evaluated: moved by 1e-3, the recording system must give
   // what the one without recording gives (both solve from the same warm starts: the same bits).
-  using Sys = typename TestFixture::System;
-  const auto& [packing, x] = TestFixture::packed();
-  Sys recording = packing, solving = packing;
-  recording.set_contact_recording(true);
-  state_type v(x.size());
-  recording.evaluate(x, v, 0.0);
-  solving.evaluate(x, v, 0.0);
+  const state_type& x = TestFixture::packed().second;
+  auto [recording, solving] = TestFixture::evaluated();
   state_type moved = x;
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 1e-3);

@@ -41,37 +41,36 @@ struct Ellipse {
     return Vec2{c * pu - s * pv, s * pu + c * pv} / h;
   }
   SupportDerivatives support_derivatives(double phi, double theta) const {
-    const double A = 0.25 * a * a, B = 0.25 * b * b;
     const double psi2 = 2.0 * (phi - theta);
-    const double c2 = std::cos(psi2), s2 = std::sin(psi2);
-    const double g = 0.5 * (A + B) + 0.5 * (A - B) * c2;  // h^2
-    const double g1 = -(A - B) * s2;
-    const double g2 = -2.0 * (A - B) * c2;
-    const double h = std::sqrt(g);
-    const double h1 = 0.5 * g1 / h;
-    const double h2 = (0.5 * g2 - h1 * h1) / h;
-    return {h, h1, h2};
+    return derivatives_at_double_angle(std::cos(psi2), std::sin(psi2));
   }
   /// The same at the normal n = (cos phi, sin phi) of a body with unit axis e = (cos theta,
   /// sin theta), without trigonometry: psi = phi - theta has cos psi = n.e and sin psi = e x n,
   /// so cos 2 psi = cos^2 psi - sin^2 psi and sin 2 psi = 2 sin psi cos psi.
   SupportDerivatives support_derivatives_along(const Vec2& n, const Vec2& e) const {
-    const double A = 0.25 * a * a, B = 0.25 * b * b;
     const double c = n.dot(e), s = cross(e, n);
-    const double c2 = c * c - s * s, s2 = 2.0 * s * c;
-    const double g = 0.5 * (A + B) + 0.5 * (A - B) * c2;  // h^2
-    const double g1 = -(A - B) * s2;
-    const double g2 = -2.0 * (A - B) * c2;
-    const double h = std::sqrt(g);
-    const double h1 = 0.5 * g1 / h;
-    const double h2 = (0.5 * g2 - h1 * h1) / h;
-    return {h, h1, h2};
+    return derivatives_at_double_angle(c * c - s * s, 2.0 * s * c);
   }
   double radius_of_curvature(const Vec2& n, double theta) const {
     const double h = support(n, theta);
     return (a * a * b * b / 16.0) / (h * h * h);
   }
   static Vec2 orientation(double theta) { return unit(theta); }
+
+ private:
+  /// h, h', h'' from c2 = cos 2 psi and s2 = sin 2 psi: h^2 = g = (A + B)/2 + (A - B)/2 c2
+  /// (A = a^2/4, B = b^2/4), g' = -(A - B) s2, g'' = -2 (A - B) c2, h' = g'/(2h),
+  /// h'' = (g''/2 - h'^2)/h.
+  SupportDerivatives derivatives_at_double_angle(double c2, double s2) const {
+    const double A = 0.25 * a * a, B = 0.25 * b * b;
+    const double g = 0.5 * (A + B) + 0.5 * (A - B) * c2;  // h^2
+    const double g1 = -(A - B) * s2;
+    const double g2 = -2.0 * (A - B) * c2;
+    const double h = std::sqrt(g);
+    const double h1 = 0.5 * g1 / h;
+    const double h2 = (0.5 * g2 - h1 * h1) / h;
+    return {h, h1, h2};
+  }
 };
 
 static_assert(ShapePolicy<Ellipse>);
