@@ -47,18 +47,12 @@ struct Spherocylinder {
   }
   SupportDerivatives support_derivatives(double phi, double theta) const {
     const double psi = phi - theta;
-    const double c = std::cos(psi), s = std::sin(psi);
-    const double half = 0.5 * (a - b);
-    const double sign = c >= 0.0 ? 1.0 : -1.0;
-    return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
+    return derivatives_at_angle(std::cos(psi), std::sin(psi));
   }
   /// The same at the normal n of a body with unit axis e, without trigonometry (cos psi = n.e,
   /// sin psi = e x n, psi = phi - theta).
   SupportDerivatives support_derivatives_along(const Vec2& n, const Vec2& e) const {
-    const double c = n.dot(e), s = cross(e, n);
-    const double half = 0.5 * (a - b);
-    const double sign = c >= 0.0 ? 1.0 : -1.0;
-    return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
+    return derivatives_at_angle(n.dot(e), cross(e, n));
   }
   /// True when n is normal to a flank of a body with unit axis e (never for a = b: no flanks).
   bool is_flank_normal(const Vec2& n, const Vec2& e) const {
@@ -68,6 +62,15 @@ struct Spherocylinder {
     return is_flank_normal(n, unit(theta)) ? infinity : 0.5 * b;
   }
   static Vec2 orientation(double theta) { return unit(theta); }
+
+ private:
+  /// h, h', h'' from c = cos psi and s = sin psi: h = L |c| + r (L half the segment), h' =
+  /// -L sign(c) s, h'' = -L |c| (one smooth branch of the cap at a time).
+  SupportDerivatives derivatives_at_angle(double c, double s) const {
+    const double half = 0.5 * (a - b);
+    const double sign = c >= 0.0 ? 1.0 : -1.0;
+    return {half * std::abs(c) + 0.5 * b, -half * sign * s, -half * std::abs(c)};
+  }
 };
 
 static_assert(ShapePolicy<Spherocylinder>);

@@ -331,7 +331,6 @@ class ContactForceField {
     record_contacts_ = on;
     recorded_ = false;
   }
-  bool contact_recording() const { return record_contacts_; }
   /// Calls v(pair, pose_i, pose_j, normal, overlap) for every contact of the last evaluation, in
   /// pair order (pose_j the image of j nearest to i, as visit_pairs gives it), and returns true,
   /// when that evaluation completed with recording on, at this very state x (bit for bit), and
@@ -350,10 +349,8 @@ class ContactForceField {
       for (const RecordedContact& c : part) {
         const PairSlot& slot = slots[c.pair];
         const Pose pose_a = body_[slot.a].pose();
-        Pose pose_b = body_[slot.b].pose();
-        pose_b.centre.x() -= c.shift;
-        v(pairs[c.pair], static_cast<const Pose&>(pose_a), static_cast<const Pose&>(pose_b),
-          c.normal, c.overlap);
+        const Pose pose_b = image_pose(slot.b, c.shift);
+        v(pairs[c.pair], pose_a, pose_b, c.normal, c.overlap);
       }
     }
     return true;
@@ -893,9 +890,13 @@ class ContactForceField {
 
   /// The image of body b nearest to a, built in registers (no partial store).
   [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
-    const auto& image_b = body_[c.slot.b].pose();  // a reference, or a disc's centre-only pose
+    return image_pose(c.slot.b, c.shift);
+  }
+  /// Ranked body b shifted by -shift in x.
+  [[gnu::always_inline]] Pose image_pose(std::int32_t b, double shift) const {
+    const auto& image_b = body_[b].pose();  // a reference, or a disc's centre-only pose
     Pose pose_b;
-    pose_b.centre = Vec2{image_b.centre.x() - c.shift, image_b.centre.y()};
+    pose_b.centre = Vec2{image_b.centre.x() - shift, image_b.centre.y()};
     pose_b.theta = image_b.theta;
     pose_b.axis = image_b.axis;
     return pose_b;

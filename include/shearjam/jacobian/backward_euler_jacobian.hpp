@@ -77,8 +77,8 @@ class BackwardEulerMatrix {
     const bool covers = same_layout && find_pattern_pairs();
     if (!covers) {
       make_contact_set();
-      size_ = n;
       make_pattern_set(same_layout);
+      size_ = n;
       pattern_free_ = free_;
       build_pattern(sys);
       if (!find_pattern_pairs())
@@ -232,12 +232,12 @@ class BackwardEulerMatrix {
     index_pattern_rows();
   }
   /// Where each particle's pairs (i, j) begin in pattern_set_ (sorted by i, then j): those of i
-  /// are pattern_set_[pattern_row_[i], pattern_row_[i + 1]).
+  /// are pattern_set_[pattern_row_[i], pattern_row_[i + 1]), for i up to the last pair's.
   void index_pattern_rows() {
-    const std::size_t rows = size_ / 3 + 1;
+    const std::size_t rows =
+        pattern_set_.empty() ? 0 : static_cast<std::size_t>(pattern_set_.back().first) + 1;
     pattern_row_.assign(rows + 1, 0);
-    for (const auto& [i, j] : pattern_set_)
-      if (static_cast<std::size_t>(i) < rows) ++pattern_row_[static_cast<std::size_t>(i) + 1];
+    for (const auto& [i, j] : pattern_set_) ++pattern_row_[static_cast<std::size_t>(i) + 1];
     for (std::size_t r = 0; r < rows; ++r) pattern_row_[r + 1] += pattern_row_[r];
   }
 
