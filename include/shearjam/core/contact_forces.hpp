@@ -254,11 +254,12 @@ class ContactForceField {
   /// reach (and, for ellipses and spherocylinders, certified apart); above it, it gathers the
   /// pairs to evaluate first (reach_block, batched_block). Either way the same sums: the choice
   /// is speed only. The defaults are where the two cost about the same on the machine of
-  /// docs/performance.md: 2^15 for discs (session 8: between N = 12000 and 16000, 2.6 pairs
-  /// each), 2^14 for ellipses (between N = 2000 and 4000, 7.7 pairs each; session 9 with the
-  /// two-stage gathering: branching still cheaper at 2000), 2^13 for spherocylinders (session 9,
-  /// with the axes certificate: branching cheaper at N = 900, gathering at 2000, 6.7 pairs
-  /// each). 0 always gathers.
+  /// docs/performance.md: 2^13 for discs among disc walls (session 15: branching cheaper at
+  /// N = 900, gathering at 1e4, 2.8 pairs each; session 8 had put it at 2^15), 2^15 for other
+  /// pairs that take the general path, 2^14 for ellipses (between N = 2000 and 4000, 7.7 pairs
+  /// each; session 9 with the two-stage gathering: branching still cheaper at 2000), 2^13 for
+  /// spherocylinders (session 9, with the axes certificate: branching cheaper at N = 900, gathering
+  /// at 2000, 6.7 pairs each). 0 always gathers.
   void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
   std::size_t branching_pairs() const { return branching_pairs_; }
   /// Whether the pair loop skips the pairs whose cached separation certificate still holds
@@ -1345,9 +1346,9 @@ class ContactForceField {
   // Per thread, a block's pairs within reach (the other shapes' two-pass loop).
   std::vector<std::vector<PairStart>> reach_scratch_;
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
-  std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs      ? 14
-                                                    : axes_certificate ? 13
-                                                                       : 15);
+  std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs                    ? 14
+                                                    : axes_certificate || disc_pairs ? 13
+                                                                                     : 15);
   long prepared_generation_ = -1;
   // Contacts of the last evaluation, per thread in pair order (set_contact_recording), and the
   // state and list they were found for.
