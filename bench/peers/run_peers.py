@@ -10,10 +10,13 @@ particle-step of each and their ratio. The machine may be shared: both wall time
 are reported (LAMMPS: "Loop time" times its "% CPU use"; shearjam: Google Benchmark's process
 CPU time), with the load average before each run. Ratios are taken within one repeat.
 The shearjam scene also reports spherocylinders and ellipses (alpha = 3) and two threads.
+With --repeat > 1 a last disc table gives each code's median over the repeats and the ratio of
+the medians (the VM's speed drifts for minutes at a time, so single rows scatter).
 Spherocylinders are also compared with LAMMPS body/rounded/polygon two-vertex rods (rods.in,
 rods_data.py) at --rod-sizes.
 """
 import argparse, json, os, re, subprocess, sys, tempfile
+from statistics import median
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
@@ -103,12 +106,14 @@ def main():
           'LAMMPS, shearjam | steps/rebuild LAMMPS, shearjam |')
     print('|' + '---|' * 10)
     other = []
+    discs = {}  # n -> [(LAMMPS, shearjam 1 thread, shearjam 2 threads)] over the repeats
     for r in range(a.repeat):
         for n in sizes:
             ld = load()
             lm = lammps(n)
             s1 = shearjam(a.build, 'Discs', n, 1)
             s2 = shearjam(a.build, 'Discs', n, 2)
+            discs.setdefault(n, []).append((lm, s1, s2))
             print(f"| {r} | {n} | {ld} | {lm['wall_ns']:.1f} ({lm['cpu_ns']:.1f}) | "
                   f"{s1['wall_ns']:.1f} ({s1['cpu_ns']:.1f}) | "
                   f"{s1['wall_ns'] / lm['wall_ns']:.2f} ({s1['cpu_ns'] / lm['cpu_ns']:.2f}) | "
@@ -120,6 +125,22 @@ def main():
                     continue
                 sh = shearjam(a.build, shape, n, 1)
                 other.append((r, n, shape, load(), sh, s1))
+    if a.repeat > 1:
+        # The VM's speed drifts by up to 1.5x for minutes at a time, so one repeat's ratio can
+        # be far from another's: the medians over the repeats (each code's own), and the ratio
+        # of the medians, say more than any single row.
+        print()
+        print('| N | repeats | LAMMPS median wall (min) | shearjam 1 thr median (min) | '
+              'ratio of medians | shearjam 2 thr median | speed-up 2/1 of medians |')
+        print('|' + '---|' * 7)
+        for n in sizes:
+            rows = discs[n]
+            lm = [x[0]['wall_ns'] for x in rows]
+            one = [x[1]['wall_ns'] for x in rows]
+            two = [x[2]['wall_ns'] for x in rows]
+            print(f"| {n} | {len(rows)} | {median(lm):.1f} ({min(lm):.1f}) | "
+                  f"{median(one):.1f} ({min(one):.1f}) | {median(one) / median(lm):.2f} | "
+                  f"{median(two):.1f} | {median(one) / median(two):.2f} |", flush=True)
     rod_sizes = [int(v) for v in a.rod_sizes.split(',') if v]
     if rod_sizes:
         print()
