@@ -542,10 +542,7 @@ class ContactForceField {
         cache_generation_ = -1;  // the odometers read the bad state: restart them next time
         on_bad_state();
       }
-      if (record_contacts_)
-        pairs_in_blocks<false, true>(0, blocks, 0, 0);
-      else
-        pairs_in_blocks<false, false>(0, blocks, 0, 0);
+      pair_loop<false>(0, blocks, 0, 0);
     } else {
       double bad[max_threads] = {};
       auto load = [&](int t) {
@@ -559,10 +556,7 @@ class ContactForceField {
         on_bad_state();
       }
       auto pairs = [&](int t) {
-        if (record_contacts_)
-          pairs_in_blocks<true, true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
-        else
-          pairs_in_blocks<true, false>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
+        pair_loop<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
       };
       pool().run(pairs);
       apply_deferred();
@@ -961,6 +955,15 @@ class ContactForceField {
       tb = cross(g.contact_point - centre_b, f);
     }
     add_contact(s, c.slot, c.mask, c.out, delta, f, ta, tb);
+  }
+
+  /// pairs_in_blocks with or without recording, as set_contact_recording left it.
+  template <bool Deferring>
+  void pair_loop(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
+    if (record_contacts_)
+      pairs_in_blocks<Deferring, true>(k0, k1, d, t);
+    else
+      pairs_in_blocks<Deferring, false>(k0, k1, d, t);
   }
 
   /// The pair loop over blocks [k0, k1) on thread t. Deferring: contributions flagged in
