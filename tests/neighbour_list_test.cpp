@@ -11,6 +11,7 @@
 #include <limits>
 #include <random>
 #include <set>
+#include <shearjam/core/max_displacement.hpp>
 #include <shearjam/core/neighbour_list.hpp>
 #include <thread>
 #include <utility>
@@ -228,6 +229,62 @@ TEST(NearestInteger, EqualsNearbyintBitForBit) {
               std::bit_cast<std::uint64_t>(std::nearbyint(a)))
         << "v = " << a;
   EXPECT_TRUE(std::isnan(nearest_integer(std::nan(""))));
+}
+
+TEST(MaxSquaredDisplacement, IsTheLargestTermOfEveryRangeBitForBitSkippingNaN) {
+  // The validity test's kernel (two particles per instruction where it can) against the terms
+  // written out here one by one, (x - rx - g ry)^2 + (y - ry)^2 for each particle of the range,
+  // and their largest by std::max_element over the finite ones: every start and length up to 13
+  // (the tails of the paired loop), a long range, a zero and a non-zero strain, NaN terms.
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  const std::int32_t n = 1000;
+  std::vector<double> x(3 * static_cast<std::size_t>(n)), rx(n), ry(n);
+  for (auto& v : x) v = u(rng);
+  for (std::int32_t i = 0; i < n; ++i) {
+    rx[i] = x[3 * i] + 0.1 * u(rng);
+    ry[i] = x[3 * i + 1] + 0.1 * u(rng);
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto oracle = [&](double g, std::int32_t b, std::int32_t e) {
+    std::vector<double> terms;
+    for (std::int32_t i = b; i < e; ++i) {
+      const double dx = x[3 * i] - rx[i] - g * ry[i], dy = x[3 * i + 1] - ry[i];
+      const double t = dx * dx + dy * dy;
+      if (!std::isnan(t)) terms.push_back(t);
+    }
+    return terms.empty() ? 0.0 : *std::max_element(terms.begin(), terms.end());
+  };
+  auto check = [&](const char* what) {
+    for (double g : {0.0, 0.037}) {
+      for (std::int32_t b = 0; b < 8; ++b)
+        for (std::int32_t len = 0; len <= 13; ++len)
+          ASSERT_EQ(std::bit_cast<std::uint64_t>(
+                        max_squared_displacement(x.data(), rx.data(), ry.data(), g, b, b + len)),
+                    std::bit_cast<std::uint64_t>(oracle(g, b, b + len)))
+              << what << ": strain " << g << ", range [" << b << ", " << b + len << ")";
+      for (auto [b, e] : {std::pair{0, n}, std::pair{1, n}, std::pair{3, n - 2}})
+        ASSERT_EQ(std::bit_cast<std::uint64_t>(
+                      max_squared_displacement(x.data(), rx.data(), ry.data(), g, b, e)),
+                  std::bit_cast<std::uint64_t>(oracle(g, b, e)))
+            << what << ": strain " << g << ", range [" << b << ", " << e << ")";
+    }
+  };
+  check("finite");
+  // The largest term first, last and in the middle of a pair of lanes.
+  for (std::int32_t k : {0, 5, 6, 12, n - 1}) {
+    const double keep = x[3 * k];
+    x[3 * k] += 50.0;
+    check("one large term");
+    x[3 * k] = keep;
+  }
+  x[3 * 2] = nan;        // an x in the first lane of a pair
+  x[3 * 7 + 1] = nan;    // a y in the second lane
+  ry[400] = nan;         // a reference
+  x[3 * (n - 1)] = nan;  // the scalar tail
+  check("NaN terms");
+  for (std::int32_t i = 0; i < 4; ++i) x[3 * i] = nan;
+  EXPECT_EQ(max_squared_displacement(x.data(), rx.data(), ry.data(), 0.0, 0, 4), 0.0);
 }
 
 TEST(NeighbourList, TheListIsTheSameForAnyNumberOfChunksAndRunner) {

@@ -42,6 +42,7 @@
 #include <memory>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
+#include <shearjam/core/max_displacement.hpp>
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/geometry/contact.hpp>
@@ -299,12 +300,16 @@ class ContactForceField {
   /// max over i in [0, count) of f(i) (exact, so independent of the threads).
   template <class F>
   double parallel_max(std::int32_t count, F&& f) {
-    auto range_max = [&](std::int32_t b, std::int32_t e) {
+    return parallel_range_max(count, [&](std::int32_t b, std::int32_t e) {
       double m = 0.0;
       for (std::int32_t i = b; i < e; ++i) m = std::max(m, f(i));
       return m;
-    };
-    if (threads_ == 1 || count < 2 * threads_) return range_max(0, count);
+    });
+  }
+  /// max over the threads' contiguous ranges [b, e) of [0, count) of range_max(b, e).
+  template <class F>
+  double parallel_range_max(std::int32_t count, F&& range_max) {
+    if (threads_ == 1 || count < 2 * threads_) return range_max(std::int32_t{0}, count);
     double part[max_threads] = {};
     auto job = [&](int t) {
       part[t] = range_max(range_begin(count, t), range_begin(count, t + 1));
@@ -410,9 +415,8 @@ class ContactForceField {
       });
       return std::max(u, std::sqrt(walls2));
     } else {
-      const double d2 = parallel_max(n_, [&](std::int32_t i) {
-        const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
-        return dx * dx + dy * dy;
+      const double d2 = parallel_range_max(n_, [&](std::int32_t b, std::int32_t e) {
+        return max_squared_displacement(x.data(), rx.data(), ry.data(), dgamma, b, e);
       });
       return std::sqrt(std::max(d2, walls2));
     }
