@@ -141,14 +141,19 @@ class OverdampedSystem {
       }
     };
     // Velocities, particle by particle as soon as its force is summed (in parallel).
-    std::uint8_t bad = 0;  // any non-finite velocity (set by any thread; only ever to 1)
-    std::atomic_ref<std::uint8_t> any_bad(bad);
+    // Any non-finite velocity (set by any thread; only ever to 1). An int, not a byte: a byte
+    // store may alias any object, and the loop over the particles then reloaded every pointer
+    // it uses after each particle (as it did with the vectors' pointers, now held in locals).
+    int bad = 0;
+    std::atomic_ref<int> any_bad(bad);
     rank_mobilities();
-    auto velocity = [&](std::int32_t i, const ParticleForces& f) {
-      const BodyVelocity v = velocity_of(ranked_mobility_[f.rank], f, gammadot);
-      dxdt[3 * i] = v.velocity.x();
-      dxdt[3 * i + 1] = v.velocity.y();
-      dxdt[3 * i + 2] = v.omega;
+    double* const out = dxdt.data();
+    const auto* const mobility = ranked_mobility_.data();
+    auto velocity = [&, out, mobility](std::int32_t i, const ParticleForces& f) {
+      const BodyVelocity v = velocity_of(mobility[f.rank], f, gammadot);
+      out[3 * i] = v.velocity.x();
+      out[3 * i + 1] = v.velocity.y();
+      out[3 * i + 2] = v.omega;
       if (!std::isfinite(v.velocity.x() + v.velocity.y() + v.omega))
         any_bad.store(1, std::memory_order_relaxed);
     };

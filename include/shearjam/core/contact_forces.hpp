@@ -582,18 +582,28 @@ class ContactForceField {
     on_record(static_cast<const EvaluationRecord&>(rec));
     if constexpr (!std::same_as<std::remove_cvref_t<PerParticle>, NoParticleCallback>) {
       const bool identity = neighbours_.order().empty();
-      const std::int32_t* order = neighbours_.order().data();
+      const std::int32_t* const order = neighbours_.order().data();
+      const RankedSum* const sums = sum_.data();
+      const RankedBody* const bodies = body_.data();
       parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
+        // Locals of the range, the callback's captures among them (a copy): the closures sit in
+        // memory that the pool can reach, so the compiler reloaded each of their pointers after
+        // every store of the callback; these it keeps in registers.
+        auto callback = per_particle;
+        const bool same_order = identity;
+        const std::int32_t* const user = order;
+        const RankedSum* const ranked_sums = sums;
+        const RankedBody* const ranked_bodies = bodies;
         for (std::int32_t a = b; a < e; ++a) {
-          const RankedSum& sum = sum_[a];
-          const RankedBody& body = body_[a];
+          const RankedSum& sum = ranked_sums[a];
+          const RankedBody& body = ranked_bodies[a];
           ParticleForces f;
           f.force = Vec2{sum.fx, sum.fy};
           if constexpr (contact_torques) f.torque = sum.torque;
           f.rank = a;
           f.centre = body.centre();
           if constexpr (Shape::has_orientation) f.axis = body.pose().axis;
-          per_particle(identity ? a : order[a], static_cast<const ParticleForces&>(f));
+          callback(same_order ? a : user[a], static_cast<const ParticleForces&>(f));
         }
       });
     }
@@ -821,13 +831,18 @@ class ContactForceField {
   /// otherwise (the sum of every coordinate times 0).
   double load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
                     std::int32_t a1, bool walls) {
-    const auto& order = neighbours_.order();
-    const bool identity = order.empty();
+    const bool identity = neighbours_.order().empty();
+    // The arrays' pointers in locals, loaded once (not after every store of the loop).
+    const std::int32_t* const order = neighbours_.order().data();
+    const double* const state = x.data();
+    const double* const radius = radius_.data();
+    RankedBody* const bodies = body_.data();
+    RankedSum* const sums = sum_.data();
     double finite = 0.0;
     for (std::int32_t a = a0; a < a1; ++a) {
       const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
-      RankedBody& body = body_[a];
-      const double xi = x[3 * i], yi = x[3 * i + 1], ti = x[3 * i + 2];
+      RankedBody& body = bodies[a];
+      const double xi = state[3 * i], yi = state[3 * i + 1], ti = state[3 * i + 2];
       finite += (xi * 0.0 + yi * 0.0) + ti * 0.0;
       if constexpr (cached_certificates) {
         const Pose& last = body.pose();
@@ -835,9 +850,9 @@ class ContactForceField {
                          Shape::has_orientation ? ti - last.theta : 0.0, radius_[i]);
       }
       body.set_pose(make_pose(xi, yi, ti));
-      body.radius = radius_[i];
+      body.radius = radius[i];
       body.set_shape(shapes[i]);
-      sum_[a] = RankedSum{};
+      sums[a] = RankedSum{};
     }
     if constexpr (has_walls) {
       if (!walls) return finite;
