@@ -3,9 +3,15 @@
 //   RightHandSide: OverdampedSystem::evaluate (compute + drag + closure), per particle
 //   NeighbourBuild: NeighbourList rebuild (cells, pairs, warm-start carry-over), per particle
 //   DisplacementCheck: refresh_neighbours without a rebuild, per particle
+//   MaxSquaredDisplacementKernel<paired>: the validity test's kernel alone (core/
+//     max_displacement.hpp), two particles per SSE2 instruction (true) or its scalar form
 //   PlainDiscLoop: the simplest hand-written half-list disc loop over the same pairs (reference)
 // Arguments: N, threads. Compare rows of one run only; the machine is shared.
 #include <benchmark/benchmark.h>
+
+#include <random>
+#include <shearjam/core/max_displacement.hpp>
+#include <vector>
 
 #include "peers/scene.hpp"
 
@@ -115,6 +121,27 @@ void PlainDiscLoop(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * pairs.size());
 }
 
+template <bool Paired>
+void MaxSquaredDisplacementKernel(benchmark::State& state) {
+  const auto n = static_cast<std::int32_t>(state.range(0));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> x(3 * static_cast<std::size_t>(n)), rx(n), ry(n);
+  for (auto& v : x) v = 30.0 * u(rng);
+  for (std::int32_t i = 0; i < n; ++i) {
+    rx[i] = x[3 * i] + 0.1 * u(rng);
+    ry[i] = x[3 * i + 1] + 0.1 * u(rng);
+  }
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(x.data());  // the inputs may have changed: no hoisting
+    const double m =
+        Paired ? max_squared_displacement(x.data(), rx.data(), ry.data(), 0.01, 0, n)
+               : max_squared_displacement_scalar(x.data(), rx.data(), ry.data(), 0.01, 0, n);
+    benchmark::DoNotOptimize(m);
+  }
+  state.SetItemsProcessed(state.iterations() * n);
+}
+
 void sizes(benchmark::internal::Benchmark* b) {
   for (int n : {900, 10000, 100000})
     for (int t : {1, 2}) b->Args({n, t});
@@ -131,6 +158,8 @@ BENCHMARK(RightHandSide<Ellipse>)->Apply(sizes);
 BENCHMARK(NeighbourBuild<Disc>)->Apply(serial_sizes);
 BENCHMARK(DisplacementCheck)->Apply(sizes);
 BENCHMARK(PlainDiscLoop)->Apply(serial_sizes);
+BENCHMARK(MaxSquaredDisplacementKernel<false>)->Apply(serial_sizes);
+BENCHMARK(MaxSquaredDisplacementKernel<true>)->Apply(serial_sizes);
 
 }  // namespace
 }  // namespace shearjam::bench
