@@ -515,7 +515,7 @@ class ContactForceField {
   }
   /// The same, then on_record(rec) once (serially), then per_particle(i, forces) for every
   /// flowing particle i once its sums are final (ParticleForces), in parallel over particles in
-  /// rank order (per_particle must only write data of particle i).
+  /// rank order (per_particle must only write data of particle i; each range calls a copy of it).
   /// on_bad_state() is called, serially and before any geometry, when a coordinate of a flowing
   /// particle or any later entry of x (the top wall's; a Newtonian state's velocities) is not
   /// finite (the check rides on the loading of the poses, so the host need not pass over the
