@@ -581,29 +581,25 @@ class ContactForceField {
     }
     on_record(static_cast<const EvaluationRecord&>(rec));
     if constexpr (!std::same_as<std::remove_cvref_t<PerParticle>, NoParticleCallback>) {
-      const bool identity = neighbours_.order().empty();
-      const std::int32_t* const order = neighbours_.order().data();
-      const RankedSum* const sums = sum_.data();
-      const RankedBody* const bodies = body_.data();
       parallel_ranges(n_, [&](std::int32_t b, std::int32_t e) {
-        // Locals of the range, the callback's captures among them (a copy): the closures sit in
-        // memory that the pool can reach, so the compiler reloaded each of their pointers after
-        // every store of the callback; these it keeps in registers.
+        // Locals of the range: a copy of the callback (its captures) and the arrays' pointers.
+        // Read through the closures, which sit in memory the pool can reach, the compiler
+        // reloaded each of them after every store of the callback; these stay in registers.
         auto callback = per_particle;
-        const bool same_order = identity;
-        const std::int32_t* const user = order;
-        const RankedSum* const ranked_sums = sums;
-        const RankedBody* const ranked_bodies = bodies;
+        const bool identity = neighbours_.order().empty();
+        const std::int32_t* const order = neighbours_.order().data();
+        const RankedSum* const sums = sum_.data();
+        const RankedBody* const bodies = body_.data();
         for (std::int32_t a = b; a < e; ++a) {
-          const RankedSum& sum = ranked_sums[a];
-          const RankedBody& body = ranked_bodies[a];
+          const RankedSum& sum = sums[a];
+          const RankedBody& body = bodies[a];
           ParticleForces f;
           f.force = Vec2{sum.fx, sum.fy};
           if constexpr (contact_torques) f.torque = sum.torque;
           f.rank = a;
           f.centre = body.centre();
           if constexpr (Shape::has_orientation) f.axis = body.pose().axis;
-          callback(same_order ? a : user[a], static_cast<const ParticleForces&>(f));
+          callback(identity ? a : order[a], static_cast<const ParticleForces&>(f));
         }
       });
     }
@@ -847,7 +843,7 @@ class ContactForceField {
       if constexpr (cached_certificates) {
         const Pose& last = body.pose();
         advance_odometer(a, xi - last.centre.x(), yi - last.centre.y(),
-                         Shape::has_orientation ? ti - last.theta : 0.0, radius_[i]);
+                         Shape::has_orientation ? ti - last.theta : 0.0, radius[i]);
       }
       body.set_pose(make_pose(xi, yi, ti));
       body.radius = radius[i];
