@@ -48,20 +48,28 @@ done
 # Killed (SIGKILL) after its first checkpoint and resumed: the same outputs, bit for bit.
 # sigma = 0.5 P keeps the forward phase flowing (at the prepared state's sigma this tiny packing
 # arrests at once, and an arrested state continues identically with or without the memory).
-# A forward phase of 4 strain, so that the kill lands inside it even on a fast machine.
+# A forward phase of 16 strain (about 1.2 s of a 2026 EPYC core; with 4 strain such a core
+# finished the run before the kill below), so that the kill lands inside it on a fast machine.
 long=("${tiny[@]}" --set shape=ellipse --set aspect_ratio=2 --set checkpoint_every=0.2
-      --set sigma=0.5 --set strain_before_reversal=4)
+      --set sigma=0.5 --set strain_before_reversal=16)
 "$app" run "${long[@]}" --output "$work/whole" --quiet || fail "uninterrupted implicit run"
 "$app" run "${long[@]}" --output "$work/killed" --quiet &
 pid=$!
 # Killed inside the forward phase (a checkpoint is written on its first row), where the stepper
 # memory matters: the preparation's steering restarts the stepper at every interval anyway.
 ts="$work/killed/realization_000/timeseries.csv"
+ck="$work/killed/realization_000/checkpoint.bin"
 for _ in $(seq 1 3000); do
   [ -f "$ts" ] && [ "$(wc -l < "$ts")" -ge 4 ] && break
   sleep 0.01
 done
-sleep 0.3  # past the next timed checkpoint (every 0.2 s), later in the phase
+# then just past the next timed checkpoint (every 0.2 s), later in the phase: killed as soon as
+# the checkpoint file changes (a fixed sleep lets a fast machine finish the run first)
+first=$(date -r "$ck" +%s%N 2>/dev/null || echo none)
+for _ in $(seq 1 300); do
+  [ "$(date -r "$ck" +%s%N 2>/dev/null || echo none)" != "$first" ] && break
+  sleep 0.01
+done
 kill -KILL $pid 2>/dev/null
 wait $pid 2>/dev/null
 [ -f "$work/killed/realization_000/checkpoint.bin" ] || fail "no checkpoint to resume from"
