@@ -7,14 +7,19 @@
 // - the cached separation certificates (geometry/separation_certificate.hpp, apart_deadline):
 //   every pair the cache vouches for is apart, and a run with the cache is the run without it,
 //   bit for bit, whatever the threads and the shape of the pair loop.
+// And the gathered disc loop's own record of a pair (ContactForceField::DiscCandidate): against
+// the branching loop, the same sums and recorded contacts to the bit, concentric discs included.
 #include <gtest/gtest.h>
 
 #include <bench/peers/scene.hpp>
+#include <bit>
 #include <cstring>
 #include <policies/boundary/unbounded.hpp>
+#include <random>
 #include <set>
 #include <shearjam/geometry/contact.hpp>
 #include <utility>
+#include <vector>
 
 namespace shearjam {
 namespace {
@@ -210,6 +215,115 @@ TEST(CertificateCache, VouchesOnlyForPairsThatAreApart) {
     });
   }
   EXPECT_GT(vouched, 60L * 200) << "the cache vouched for too few pairs: the check is vacuous";
+}
+
+/// What one evaluation of a disc field gives: the sums in user order, the statistics and the
+/// recorded contacts (pair, image of b, normal, overlap), each as raw bits.
+struct DiscEvaluation {
+  std::vector<std::uint64_t> sums, contacts;
+  long contacts_flowing = 0;
+  int concentric = 0;  // recorded contacts of the pair (0, 1)
+};
+
+/// The field's list built at x_build, an evaluation there and then one at x (no rebuild in
+/// between: what the first leaves in the field's buffers must not leak into the second).
+DiscEvaluation evaluate_discs(ContactForceField<Disc, Hookean, Unbounded> field,
+                              const std::vector<Disc>& shapes, const state_type& x_build,
+                              const state_type& x, int threads, bool gather) {
+  field.set_threads(threads, 0);
+  field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+  field.set_contact_recording(true);
+  field.force_rebuild(x_build);
+  EvaluationRecord first, rec;
+  field.compute(shapes, x_build, first);
+  field.compute(shapes, x, rec);
+  DiscEvaluation e;
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    e.sums.push_back(bits(field.fx()[i]));
+    e.sums.push_back(bits(field.fy()[i]));
+    e.sums.push_back(static_cast<std::uint64_t>(field.contact_counts()[i]));
+  }
+  e.sums.push_back(bits(rec.overlap_sum));
+  e.sums.push_back(bits(rec.overlap_max));
+  e.contacts_flowing = rec.contacts_flowing;
+  const bool recorded = field.visit_recorded_contacts(
+      x, [&](const NeighbourPair& p, const Pose&, const Pose& pose_b, const Vec2& n, double o) {
+        e.contacts.insert(
+            e.contacts.end(),
+            {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
+             bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()), bits(o)});
+        if (p.i + p.j == 1 && x[0] == x[3] && x[1] == x[4]) {
+          ++e.concentric;
+          // concentric discs: every direction is a common normal, disc_disc.hpp takes +x (no
+          // warm start yet); the overlap is the sum of the radii
+          EXPECT_EQ(n, Vec2(1.0, 0.0));
+          EXPECT_EQ(o, 0.5 * shapes[0].diameter + 0.5 * shapes[1].diameter);
+        }
+      });
+  EXPECT_TRUE(recorded);
+  return e;
+}
+
+TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheGeneralPath) {
+  // The gathered disc loop keeps less of each pair between its passes (DiscCandidate) and reads
+  // the list index and the image shift again for the recording and for concentric discs (which
+  // take the general path): the same sums, statistics and recorded contacts, bit for bit, as the
+  // branching loop, with one thread and with two (deferred contributions). Two boxes: one whose
+  // image shifts are cached, and one of two columns, too short for that, where the bodies then
+  // move by up to 0.1 (under half the skin) and some pairs' nearest image flips. Discs 0 and 1
+  // start concentric.
+  for (const auto& [L, columns] : {std::pair{9.0, 10}, {2.0, 2}}) {
+    const int rows = 12;
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> size(0.8, 1.2), jitter(-0.05, 0.05);
+    std::vector<Disc> shapes;
+    state_type x;
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < columns; ++c) {
+        shapes.emplace_back(size(rng));
+        x.insert(x.end(), {(c + 0.5) * L / columns + jitter(rng), 0.9 * r + jitter(rng), 0.0});
+      }
+    x[3] = x[0];  // disc 1 onto disc 0
+    x[4] = x[1];
+    state_type moved = x;
+    for (std::size_t k = 0; k < moved.size(); k += 3) {
+      moved[k] += 2.0 * jitter(rng);
+      moved[k + 1] += 2.0 * jitter(rng);
+    }
+    ContactForceField<Disc, Hookean, Unbounded> field(shapes, Unbounded{L}, Hookean({1.0}), 0.3);
+    field.force_rebuild(x);
+    EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
+    // the pairs whose nearest image at `moved` is not the one at x (their shift is taken anew)
+    int flipped = 0;
+    for (const auto& p : field.neighbours().pairs()) {
+      auto shift = [&](const state_type& y) {
+        const double dx =
+            y[3 * static_cast<std::size_t>(p.j)] - y[3 * static_cast<std::size_t>(p.i)];
+        return std::nearbyint(dx / L);
+      };
+      flipped += shift(moved) != shift(x);
+    }
+    if (L < 5.0) {
+      EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
+    }
+    for (const bool at_build : {true, false}) {
+      const state_type& at = at_build ? x : moved;
+      const DiscEvaluation reference = evaluate_discs(field, shapes, x, at, 1, false);
+      ASSERT_GT(reference.contacts_flowing, static_cast<long>(shapes.size()) / 2)
+          << "too few contacts: the comparison is nearly vacuous";
+      ASSERT_EQ(reference.concentric, at_build ? 1 : 0);
+      for (const auto& [threads, gather] : {std::pair{1, true}, {2, false}, {2, true}}) {
+        const DiscEvaluation e = evaluate_discs(field, shapes, x, at, threads, gather);
+        EXPECT_EQ(e.sums, reference.sums) << "box " << L << ", " << threads << " threads, gather "
+                                          << gather << ", at build " << at_build;
+        EXPECT_EQ(e.contacts, reference.contacts)
+            << "box " << L << ", " << threads << " threads, gather " << gather << ", at build "
+            << at_build;
+        EXPECT_EQ(e.concentric, reference.concentric);
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -37,6 +37,9 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -650,7 +653,8 @@ class ContactForceField {
            bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) +
            bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
            recorded_contacts_bytes() + batch_scratch_.size() * BatchScratch::bytes() +
-           reach_scratch_.size() * block_pairs * sizeof(PairStart);
+           reach_scratch_.size() * block_pairs * sizeof(PairStart) +
+           disc_scratch_.size() * block_pairs * sizeof(DiscCandidate);
   }
 
   std::size_t recorded_contacts_bytes() const {
@@ -678,6 +682,49 @@ class ContactForceField {
 
  private:
   static constexpr int max_threads = 64;
+
+  // Rank-ordered working arrays (flowing particles by rank, then the walls): what the pair loop
+  // reads of a body in one record (for ellipses 64 B: pose 40 B, radius, shape 16 B) and what it
+  // adds to one in another, so that a pair touches two records per body, not six arrays
+  // (docs/performance.md, session 7: the disc scene 1.12-1.18x faster, ellipses unchanged).
+  // Discs among disc walls keep only the centre and the radius (24 B): their geometry never
+  // reads an axis, and a disc's shape is its radius (Disc(2 r) gives back the diameter exactly,
+  // halving and doubling being exact), so the shapes are not copied either.
+  struct OrientedBody {
+    Pose pose_;
+    double radius = 0.0;  // bounding radius
+    Shape shape_{};       // default for a wall body (its shape is in wall_shapes_)
+    const Pose& pose() const { return pose_; }
+    const Vec2& centre() const { return pose_.centre; }
+    const Shape& shape() const { return shape_; }
+    void set_pose(const Pose& p) { pose_ = p; }
+    void set_shape(const Shape& s) { shape_ = s; }
+  };
+  struct DiscBody {
+    Vec2 centre_{0.0, 0.0};
+    double radius = 0.0;  // the disc's radius
+    Pose pose() const {
+      Pose p;
+      p.centre = centre_;
+      return p;
+    }
+    const Vec2& centre() const { return centre_; }
+    Disc shape() const { return Disc(2.0 * radius); }
+    void set_pose(const Pose& p) { centre_ = p.centre; }
+    void set_shape(const Disc&) {}
+  };
+  using RankedBody = std::conditional_t<disc_pairs, DiscBody, OrientedBody>;
+  // What the pair loop adds to a body: force, contact count and, where contacts exert torques,
+  // the torque (24 B for discs, 32 B otherwise).
+  struct ForceSum {
+    double fx = 0.0, fy = 0.0;
+    std::int32_t count = 0;
+  };
+  struct ForceTorqueSum {
+    double fx = 0.0, fy = 0.0, torque = 0.0;
+    std::int32_t count = 0;
+  };
+  using RankedSum = std::conditional_t<contact_torques, ForceTorqueSum, ForceSum>;
 
   /// A body's pose; a shape without orientation skips the trigonometry of the axis (its
   /// geometry never reads the axis).
@@ -764,6 +811,9 @@ class ContactForceField {
     prepared_threads_ = threads_;
     if constexpr (batched_pairs) {
       batch_scratch_.resize(static_cast<std::size_t>(threads_));
+    } else if constexpr (disc_pairs) {
+      disc_scratch_.resize(static_cast<std::size_t>(threads_),
+                           std::vector<DiscCandidate>(block_pairs));
     } else {
       reach_scratch_.resize(static_cast<std::size_t>(threads_),
                             std::vector<PairStart>(block_pairs));
@@ -1000,10 +1050,8 @@ class ContactForceField {
         batched_block<Deferring, Recording>(p0, p1, d, gather,
                                             batch_scratch_[static_cast<std::size_t>(t)], s);
       } else if constexpr (disc_pairs) {
-        PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
-        reach_block<Deferring>(
-            p0, p1, d, gather, scratch, s,
-            [&](BlockStats& b, const PairStart& c) { disc_pair<Recording>(b, c); });
+        disc_block<Deferring, Recording>(p0, p1, d, gather,
+                                         disc_scratch_[static_cast<std::size_t>(t)].data(), s);
       } else {
         PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
         reach_block<Deferring>(
@@ -1094,22 +1142,145 @@ class ContactForceField {
     return n;
   }
 
+  /// Where add_contact adds: the ranked sums, and the counts that tell a wall body.
+  struct SumTarget {
+    RankedSum* sums;
+    std::int32_t flowing, bottom;  // n_ and n_bottom_
+  };
+  SumTarget sum_target() { return {sum_.data(), n_, n_bottom_}; }
+  /// What the disc loop reads of the field, as locals of the loop: read through `this`, the
+  /// compiler reloads each after every store into the sums.
+  struct DiscLocals {
+    const RankedBody* bodies;
+    SumTarget to;
+    Law law;
+  };
+  DiscLocals disc_locals() { return {body_.data(), sum_target(), law_}; }
   /// A disc pair whose bounding circles overlap (geometry/disc_disc.hpp, the same operations):
   /// s = |r| - r_a - r_b with the ranked radii, n = r / |r|. No shape, pair record or warm start
   /// is touched (a disc's warm start is read only for concentric discs, which take the general
-  /// path, as does a NaN distance).
-  template <bool Recording>
-  [[gnu::always_inline]] void disc_pair(BlockStats& s, const PairStart& c) {
-    const double dist = std::sqrt(c.d2);
+  /// path, as does a NaN distance), from the pieces the pair loop has: ranks (slot.a, slot.b), r =
+  /// (dx, dy), d2 = |r|^2 (not negative, or NaN), deferral mask and slot; start() gives the whole
+  /// PairStart (list index, image shift) where the recording or the general path needs it.
+  template <bool Recording, class Start>
+  [[gnu::always_inline]] void disc_pair(BlockStats& s, const DiscLocals& l, const PairSlot& slot,
+                                        double dx, double dy, double d2, std::uint8_t mask,
+                                        Deferred* out, Start&& start) {
+    const double dist = sqrt_nonnegative(d2);
     if (!(dist > 0.0)) [[unlikely]] {
-      general_pair<Recording>(s, c);
+      general_pair<Recording>(s, start());
       return;
     }
-    const double delta = -((dist - body_[c.slot.a].radius) - body_[c.slot.b].radius);
-    const Vec2 n{c.dx / dist, c.dy / dist};
-    const Vec2 f = law_.force(delta) * n;  // force on j
-    if constexpr (Recording) s.record->push_back({c.pair, c.shift, n, delta});
-    add_contact(s, c.slot, c.mask, c.out, delta, f, 0.0, 0.0);
+    const double delta = -((dist - l.bodies[slot.a].radius) - l.bodies[slot.b].radius);
+    const Vec2 n{dx / dist, dy / dist};
+    const Vec2 f = l.law.force(delta) * n;  // force on j
+    if constexpr (Recording) {
+      const PairStart c = start();
+      s.record->push_back({c.pair, c.shift, n, delta});
+    }
+    add_contact(l.to, s, slot, mask, out, delta, f, 0.0, 0.0);
+  }
+
+  /// A disc pair within reach as the gathered disc loop keeps it between its two passes: 32 B,
+  /// half a PairStart, so that the first pass, which visits every listed pair, stores half as
+  /// much (the list index and the image shift are read again only where needed).
+  struct DiscCandidate {
+    std::int32_t a, b;      // ranks (b: or a wall body's index)
+    std::uint32_t pair;     // its index p in the list
+    std::int32_t deferred;  // its slot in defer_buffer_ (Deferring), or -1
+    double dx, dy;          // r = c_b - c_a, b's image nearest to a
+  };
+  static_assert(offsetof(DiscCandidate, b) == offsetof(DiscCandidate, a) + 4 &&
+                offsetof(PairSlot, b) == offsetof(PairSlot, a) + 4);  // (a, b) copied as 8 bytes
+  /// The disc pairs [p0, p1) whose bounding circles overlap, each evaluated by disc_pair in pair
+  /// order: as reach_block (the same tests on the same numbers, so the same sums), with the
+  /// gathered pass writing DiscCandidates and the image-shift test taken out of its loop.
+  template <bool Deferring, bool Recording>
+  [[gnu::always_inline]] void disc_block(std::size_t p0, std::size_t p1, std::int32_t& d,
+                                         bool gather, DiscCandidate* cand, BlockStats& s) {
+    const DiscLocals l = disc_locals();
+    if (!gather) {
+      for (std::size_t p = p0; p < p1; ++p) {
+        PairStart c;
+        if (pair_in_reach<Deferring>(p, d, c))
+          disc_pair<Recording>(s, l, c.slot, c.dx, c.dy, c.d2, c.mask, c.out, [&] { return c; });
+      }
+      return;
+    }
+    const std::size_t n = neighbours_.shifts_cached()
+                              ? gather_disc_candidates<Deferring, true>(p0, p1, d, cand)
+                              : gather_disc_candidates<Deferring, false>(p0, p1, d, cand);
+    const PairSlot* const slots = neighbours_.slots().data();
+    for (std::size_t q = 0; q < n; ++q) {
+      const DiscCandidate& k = cand[q];
+      const PairSlot slot{k.a, k.b, 0.0};
+      const bool deferred = Deferring && k.deferred >= 0;
+      const std::uint8_t mask = deferred ? defer_mask_[k.pair] : 0;
+      Deferred* const out =
+          deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
+      auto start = [&] {  // the PairStart pair_in_reach gave this pair
+        PairStart c;
+        c.slot = slots[k.pair];
+        c.pair = k.pair;
+        c.mask = mask;
+        c.out = out;
+        c.shift = neighbours_.shifts_cached() ? c.slot.shift : shift_of(k.a, k.b);
+        c.dx = k.dx;
+        c.dy = k.dy;
+        c.d2 = k.dx * k.dx + k.dy * k.dy;
+        return c;
+      };
+      disc_pair<Recording>(s, l, slot, k.dx, k.dy, k.dx * k.dx + k.dy * k.dy, mask, out, start);
+    }
+  }
+  /// x-offset of the image of body b nearest to body a (pair_in_reach's, without a cached shift).
+  [[gnu::always_inline]] double shift_of(std::int32_t a, std::int32_t b) const {
+    const double L = boundary_.length();
+    return L * nearest_integer((body_[b].centre().x() - body_[a].centre().x()) / L);
+  }
+  /// gather_in_reach for discs: the DiscCandidates of the pairs [p0, p1) whose bounding circles
+  /// overlap, without a branch on that test, by pair_in_reach's operations; returns their number.
+  /// ShiftsCached: whether the list's image shifts hold (NeighbourList::shifts_cached).
+  template <bool Deferring, bool ShiftsCached>
+  [[gnu::always_inline]] std::size_t gather_disc_candidates(std::size_t p0, std::size_t p1,
+                                                            std::int32_t& d, DiscCandidate* out) {
+    const PairSlot* const slots = neighbours_.slots().data();
+    const RankedBody* const bodies = body_.data();
+    const double L = boundary_.length();
+    std::size_t n = 0;
+    for (std::size_t p = p0; p < p1; ++p) {
+      const PairSlot& slot = slots[p];
+      // a and b in one 8-byte load and store through a general register (member by member,
+      // GCC loads them into a vector register and takes them apart there: three instructions
+      // more per pair)
+      std::uint64_t ab;
+      std::memcpy(&ab, &slot.a, sizeof ab);
+      const std::int32_t a = static_cast<std::int32_t>(ab & 0xffffffffu);
+      const std::int32_t b = static_cast<std::int32_t>(ab >> 32);
+      const RankedBody& body_a = bodies[a];
+      const RankedBody& body_b = bodies[b];
+      const Vec2& centre_a = body_a.centre();
+      const Vec2& centre_b = body_b.centre();
+      const double shift =
+          ShiftsCached ? slot.shift : L * nearest_integer((centre_b.x() - centre_a.x()) / L);
+      const double dx = (centre_b.x() - shift) - centre_a.x();
+      const double dy = centre_b.y() - centre_a.y();
+      const double reach = body_a.radius + body_b.radius;
+      DiscCandidate& c = out[n];  // field by field: no deferred slot stored when not Deferring
+      std::memcpy(&c.a, &ab, sizeof ab);  // a, b
+      c.pair = static_cast<std::uint32_t>(p);
+      if constexpr (Deferring) {
+        c.deferred = -1;
+        if (defer_mask_[p]) {
+          c.deferred = d++;
+          defer_buffer_[static_cast<std::size_t>(c.deferred)] = Deferred{};
+        }
+      }
+      c.dx = dx;
+      c.dy = dy;
+      n += !(dx * dx + dy * dy >= reach * reach);  // not `<`: a NaN distance is kept
+    }
+    return n;
   }
 
   /// One thread's work arrays for batched_block, sized for a block (allocated once).
@@ -1219,19 +1390,26 @@ class ContactForceField {
   /// sums (or to its deferred slot out) and to the block's statistics.
   void add_contact(BlockStats& s, const PairSlot& slot, std::uint8_t mask, Deferred* out,
                    double delta, const Vec2& f, double ta, double tb) {
+    add_contact(sum_target(), s, slot, mask, out, delta, f, ta, tb);
+  }
+  /// The same into the sums of `to` (a loop's locals).
+  [[gnu::always_inline]] static void add_contact(const SumTarget& to, BlockStats& s,
+                                                 const PairSlot& slot, std::uint8_t mask,
+                                                 Deferred* out, double delta, const Vec2& f,
+                                                 double ta, double tb) {
     s.overlap_sum += delta;
     s.overlap_max = std::max(s.overlap_max, delta);
     if (out) *out = Deferred{f.x(), f.y(), ta, tb, true};
     if (!(mask & 1)) {
-      RankedSum& sa = sum_[slot.a];
+      RankedSum& sa = to.sums[slot.a];
       sa.fx -= f.x();
       sa.fy -= f.y();
       if constexpr (contact_torques) sa.torque -= ta;
       ++sa.count;
     }
-    if (slot.b < n_) {
+    if (slot.b < to.flowing) {
       if (!(mask & 2)) {
-        RankedSum& sb = sum_[slot.b];
+        RankedSum& sb = to.sums[slot.b];
         sb.fx += f.x();
         sb.fy += f.y();
         if constexpr (contact_torques) sb.torque += tb;
@@ -1240,7 +1418,7 @@ class ContactForceField {
       ++s.contacts_flowing;
     } else {
       ++s.contacts_wall;
-      if (slot.b - n_ < n_bottom_) {
+      if (slot.b - to.flowing < to.bottom) {
         s.bottom_x += f.x();
         s.bottom_y += f.y();
       } else {
@@ -1300,48 +1478,6 @@ class ContactForceField {
   mutable std::vector<double> fx_, fy_, torque_;
   mutable std::vector<std::int32_t> contact_count_;
   mutable bool sums_pending_ = false;
-  // Rank-ordered working arrays (flowing particles by rank, then the walls): what the pair loop
-  // reads of a body in one record (for ellipses 64 B: pose 40 B, radius, shape 16 B) and what it
-  // adds to one in another, so that a pair touches two records per body, not six arrays
-  // (docs/performance.md, session 7: the disc scene 1.12-1.18x faster, ellipses unchanged).
-  // Discs among disc walls keep only the centre and the radius (24 B): their geometry never
-  // reads an axis, and a disc's shape is its radius (Disc(2 r) gives back the diameter exactly,
-  // halving and doubling being exact), so the shapes are not copied either.
-  struct OrientedBody {
-    Pose pose_;
-    double radius = 0.0;  // bounding radius
-    Shape shape_{};       // default for a wall body (its shape is in wall_shapes_)
-    const Pose& pose() const { return pose_; }
-    const Vec2& centre() const { return pose_.centre; }
-    const Shape& shape() const { return shape_; }
-    void set_pose(const Pose& p) { pose_ = p; }
-    void set_shape(const Shape& s) { shape_ = s; }
-  };
-  struct DiscBody {
-    Vec2 centre_{0.0, 0.0};
-    double radius = 0.0;  // the disc's radius
-    Pose pose() const {
-      Pose p;
-      p.centre = centre_;
-      return p;
-    }
-    const Vec2& centre() const { return centre_; }
-    Disc shape() const { return Disc(2.0 * radius); }
-    void set_pose(const Pose& p) { centre_ = p.centre; }
-    void set_shape(const Disc&) {}
-  };
-  using RankedBody = std::conditional_t<disc_pairs, DiscBody, OrientedBody>;
-  // What the pair loop adds to a body: force, contact count and, where contacts exert torques,
-  // the torque (24 B for discs, 32 B otherwise).
-  struct ForceSum {
-    double fx = 0.0, fy = 0.0;
-    std::int32_t count = 0;
-  };
-  struct ForceTorqueSum {
-    double fx = 0.0, fy = 0.0, torque = 0.0;
-    std::int32_t count = 0;
-  };
-  using RankedSum = std::conditional_t<contact_torques, ForceTorqueSum, ForceSum>;
   std::vector<RankedBody> body_;
   // Ranked like body_: each body's odometer since the cache's restart (cached_certificates),
   // and the list generation it counts for (-1: restart at the next evaluation).
@@ -1363,6 +1499,7 @@ class ContactForceField {
   std::vector<BatchScratch> batch_scratch_;  // per thread (ellipse particles only)
   // Per thread, a block's pairs within reach (the other shapes' two-pass loop).
   std::vector<std::vector<PairStart>> reach_scratch_;
+  std::vector<std::vector<DiscCandidate>> disc_scratch_;  // the same for the disc loop
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
   std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs                    ? 14
                                                     : axes_certificate || disc_pairs ? 13

@@ -32,6 +32,19 @@ inline double nearest_integer(double v) {
   return std::copysign((a + two52) - two52, v);
 }
 
+/// std::sqrt(v) for a v that is not negative (or is NaN), to the same bit (sqrt is correctly
+/// rounded), without the test and the call that std::sqrt keeps for errno when v < 0 (GCC
+/// builds with -fmath-errno by default): one sqrtsd on x86-64 (the intrinsics cost two more
+/// instructions to move v into a vector).
+inline double sqrt_nonnegative(double v) {
+#if defined(__GNUC__) && defined(__x86_64__)
+  asm("sqrtsd %0, %0" : "+x"(v));  // in place: no dependence on another register's old value
+  return v;
+#else
+  return std::sqrt(v);
+#endif
+}
+
 /// Position and orientation of a body: centre, angle theta of its major axis from x (radians), and
 /// that axis as a unit vector, axis = (cos theta, sin theta), computed once by the constructor so
 /// that the pair routines need no trigonometry (geometry reads axis, never theta). Pose{} is the
