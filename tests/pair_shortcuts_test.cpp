@@ -8,7 +8,8 @@
 //   every pair the cache vouches for is apart, and a run with the cache is the run without it,
 //   bit for bit, whatever the threads and the shape of the pair loop.
 // And the gathered disc loop's own record of a pair (ContactForceField::DiscCandidate): against
-// the branching loop, the same sums and recorded contacts to the bit, concentric discs included.
+// the branching loop, the same sums and recorded contacts to the bit, concentric discs included,
+// with the recording on and off.
 #include <gtest/gtest.h>
 
 #include <bench/peers/scene.hpp>
@@ -222,17 +223,20 @@ TEST(CertificateCache, VouchesOnlyForPairsThatAreApart) {
 struct DiscEvaluation {
   std::vector<std::uint64_t> sums, contacts;
   long contacts_flowing = 0;
-  int concentric = 0;  // recorded contacts of the pair (0, 1)
+  int concentric = 0;  // recorded contacts of the pair (c, c + 1)
 };
 
 /// The field's list built at x_build, an evaluation there and then one at x (no rebuild in
 /// between: what the first leaves in the field's buffers must not leak into the second).
+/// record: with the contacts recorded (else DiscEvaluation::contacts stays empty). Discs c and
+/// c + 1 are concentric at x_build.
 DiscEvaluation evaluate_discs(ContactForceField<Disc, Hookean, Unbounded> field,
-                              const std::vector<Disc>& shapes, const state_type& x_build,
-                              const state_type& x, int threads, bool gather) {
+                              const std::vector<Disc>& shapes, std::size_t c,
+                              const state_type& x_build, const state_type& x, int threads,
+                              bool gather, bool record = true) {
   field.set_threads(threads, 0);
   field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
-  field.set_contact_recording(true);
+  field.set_contact_recording(record);
   field.force_rebuild(x_build);
   EvaluationRecord first, rec;
   field.compute(shapes, x_build, first);
@@ -247,18 +251,20 @@ DiscEvaluation evaluate_discs(ContactForceField<Disc, Hookean, Unbounded> field,
   e.sums.push_back(bits(rec.overlap_sum));
   e.sums.push_back(bits(rec.overlap_max));
   e.contacts_flowing = rec.contacts_flowing;
+  if (!record) return e;
   const bool recorded = field.visit_recorded_contacts(
       x, [&](const NeighbourPair& p, const Pose&, const Pose& pose_b, const Vec2& n, double o) {
         e.contacts.insert(
             e.contacts.end(),
             {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
              bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()), bits(o)});
-        if (p.i + p.j == 1 && x[0] == x[3] && x[1] == x[4]) {
+        if (static_cast<std::size_t>(p.i) == c && static_cast<std::size_t>(p.j) == c + 1 &&
+            x[3 * c + 1] == x[3 * c + 4]) {  // (at the build: disc c + 1 on disc c's image)
           ++e.concentric;
           // concentric discs: every direction is a common normal, disc_disc.hpp takes +x (no
           // warm start yet); the overlap is the sum of the radii
           EXPECT_EQ(n, Vec2(1.0, 0.0));
-          EXPECT_EQ(o, 0.5 * shapes[0].diameter + 0.5 * shapes[1].diameter);
+          EXPECT_EQ(o, 0.5 * shapes[c].diameter + 0.5 * shapes[c + 1].diameter);
         }
       });
   EXPECT_TRUE(recorded);
@@ -271,8 +277,8 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
   // take the general path): the same sums, statistics and recorded contacts, bit for bit, as the
   // branching loop, with one thread and with two (deferred contributions). Two boxes: one whose
   // image shifts are cached, and one of two columns, too short for that, where the bodies then
-  // move by up to 0.1 (under half the skin) and some pairs' nearest image flips. Discs 0 and 1
-  // start concentric.
+  // move by up to 0.1 (under half the skin) and some pairs' nearest image flips. Two discs
+  // start concentric across the periodic boundary (shift L).
   for (const auto& [L, columns] : {std::pair{9.0, 10}, {2.0, 2}}) {
     const int rows = 12;
     std::mt19937_64 rng(11);
@@ -284,8 +290,12 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
         shapes.emplace_back(size(rng));
         x.insert(x.end(), {(c + 0.5) * L / columns + jitter(rng), 0.9 * r + jitter(rng), 0.0});
       }
-    x[3] = x[0];  // disc 1 onto disc 0
-    x[4] = x[1];
+    // disc c + 1 onto the image of disc c one box to the right (exact sums), in the middle of
+    // the list (the lookup of its list index must search)
+    const std::size_t c = static_cast<std::size_t>(rows / 2 * columns + 1);
+    x[3 * c] = 0.5;
+    x[3 * c + 3] = 0.5 + L;
+    x[3 * c + 4] = x[3 * c + 1];
     state_type moved = x;
     for (std::size_t k = 0; k < moved.size(); k += 3) {
       moved[k] += 2.0 * jitter(rng);
@@ -309,18 +319,25 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
     }
     for (const bool at_build : {true, false}) {
       const state_type& at = at_build ? x : moved;
-      const DiscEvaluation reference = evaluate_discs(field, shapes, x, at, 1, false);
+      const DiscEvaluation reference = evaluate_discs(field, shapes, c, x, at, 1, false);
       ASSERT_GT(reference.contacts_flowing, static_cast<long>(shapes.size()) / 2)
           << "too few contacts: the comparison is nearly vacuous";
       ASSERT_EQ(reference.concentric, at_build ? 1 : 0);
       for (const auto& [threads, gather] : {std::pair{1, true}, {2, false}, {2, true}}) {
-        const DiscEvaluation e = evaluate_discs(field, shapes, x, at, threads, gather);
+        const DiscEvaluation e = evaluate_discs(field, shapes, c, x, at, threads, gather);
         EXPECT_EQ(e.sums, reference.sums) << "box " << L << ", " << threads << " threads, gather "
                                           << gather << ", at build " << at_build;
         EXPECT_EQ(e.contacts, reference.contacts)
             << "box " << L << ", " << threads << " threads, gather " << gather << ", at build "
             << at_build;
         EXPECT_EQ(e.concentric, reference.concentric);
+        // and without the recording (a loop of its own, which looks the list index up for
+        // the concentric pair instead of storing it)
+        const DiscEvaluation plain =
+            evaluate_discs(field, shapes, c, x, at, threads, gather, false);
+        EXPECT_EQ(plain.sums, reference.sums)
+            << "box " << L << ", " << threads << " threads, gather " << gather << ", at build "
+            << at_build << ", not recording";
       }
     }
   }

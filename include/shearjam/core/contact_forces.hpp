@@ -1186,7 +1186,7 @@ class ContactForceField {
   /// much (the list index and the image shift are read again only where needed).
   struct DiscCandidate {
     std::int32_t a, b;      // ranks (b: or a wall body's index)
-    std::uint32_t pair;     // its index p in the list
+    std::uint32_t pair;     // its index p in the list (Deferring or Recording)
     std::int32_t deferred;  // its slot in defer_buffer_ (Deferring), or -1
     double dx, dy;          // r = c_b - c_a, b's image nearest to a
   };
@@ -1207,9 +1207,10 @@ class ContactForceField {
       }
       return;
     }
-    const std::size_t n = neighbours_.shifts_cached()
-                              ? gather_disc_candidates<Deferring, true>(p0, p1, d, cand)
-                              : gather_disc_candidates<Deferring, false>(p0, p1, d, cand);
+    const std::size_t n =
+        neighbours_.shifts_cached()
+            ? gather_disc_candidates<Deferring, Recording, true>(p0, p1, d, cand)
+            : gather_disc_candidates<Deferring, Recording, false>(p0, p1, d, cand);
     const PairSlot* const slots = neighbours_.slots().data();
     for (std::size_t q = 0; q < n; ++q) {
       const DiscCandidate& k = cand[q];
@@ -1220,8 +1221,13 @@ class ContactForceField {
           deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
       auto start = [&] {  // the PairStart pair_in_reach gave this pair
         PairStart c;
-        c.slot = slots[k.pair];
-        c.pair = k.pair;
+        c.pair = static_cast<std::uint32_t>(p0);
+        if constexpr (Deferring || Recording) {
+          c.pair = k.pair;
+        } else {  // not stored: the pair of these ranks in the block (a list holds a pair once)
+          while (slots[c.pair].a != k.a || slots[c.pair].b != k.b) ++c.pair;
+        }
+        c.slot = slots[c.pair];
         c.mask = mask;
         c.out = out;
         c.shift = neighbours_.shifts_cached() ? c.slot.shift : shift_of(k.a, k.b);
@@ -1240,8 +1246,10 @@ class ContactForceField {
   }
   /// gather_in_reach for discs: the DiscCandidates of the pairs [p0, p1) whose bounding circles
   /// overlap, without a branch on that test, by pair_in_reach's operations; returns their number.
-  /// ShiftsCached: whether the list's image shifts hold (NeighbourList::shifts_cached).
-  template <bool Deferring, bool ShiftsCached>
+  /// ShiftsCached: whether the list's image shifts hold (NeighbourList::shifts_cached). The list
+  /// index is stored only where the deferral or the recording reads it (a store per listed pair
+  /// less; the general path of concentric discs looks it up).
+  template <bool Deferring, bool Recording, bool ShiftsCached>
   [[gnu::always_inline]] std::size_t gather_disc_candidates(std::size_t p0, std::size_t p1,
                                                             std::int32_t& d, DiscCandidate* out) {
     const PairSlot* const slots = neighbours_.slots().data();
@@ -1268,7 +1276,7 @@ class ContactForceField {
       const double reach = body_a.radius + body_b.radius;
       DiscCandidate& c = out[n];  // field by field: no deferred slot stored when not Deferring
       std::memcpy(&c.a, &ab, sizeof ab);  // a, b
-      c.pair = static_cast<std::uint32_t>(p);
+      if constexpr (Deferring || Recording) c.pair = static_cast<std::uint32_t>(p);
       if constexpr (Deferring) {
         c.deferred = -1;
         if (defer_mask_[p]) {
