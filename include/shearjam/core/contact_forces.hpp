@@ -1263,8 +1263,10 @@ class ContactForceField {
       // more per pair)
       std::uint64_t ab;
       std::memcpy(&ab, &slot.a, sizeof ab);
-      const std::int32_t a = static_cast<std::int32_t>(ab & 0xffffffffu);
-      const std::int32_t b = static_cast<std::int32_t>(ab >> 32);
+      const auto low = static_cast<std::int32_t>(ab & 0xffffffffu);
+      const auto high = static_cast<std::int32_t>(ab >> 32);
+      constexpr bool little = std::endian::native == std::endian::little;  // a at the lower address
+      const std::int32_t a = little ? low : high, b = little ? high : low;
       const RankedBody& body_a = bodies[a];
       const RankedBody& body_b = bodies[b];
       const Vec2& centre_a = body_a.centre();
