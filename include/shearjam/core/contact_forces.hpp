@@ -460,8 +460,8 @@ class ContactForceField {
     neighbours_.retain([&](const NeighbourPair& pair, const PairSlot&) {
       const Pose& pose_i = visit_poses_[pair.i];
       const Pose& pose_j = visit_poses_[pair.j];
-      double dx = pose_j.centre.x() - pose_i.centre.x();
-      dx -= L * nearest_integer(dx / L);
+      const double dx = (pose_j.centre.x() - pose_i.centre.x()) -
+                        image_shift(L, pose_i.centre.x(), pose_j.centre.x());
       const Vec2 r{dx, pose_j.centre.y() - pose_i.centre.y()};
       const double d = r.norm();
       if (!(d > 0.0)) return true;  // concentric (or NaN): kept, the pair loop decides
@@ -493,9 +493,8 @@ class ContactForceField {
       const std::int32_t i = pair.i, j = pair.j;
       const Pose& pose_i = visit_poses_[i];
       auto visit = [&](const auto& shape_j, Pose pose_j, bool wall) {
-        double dx = pose_j.centre.x() - pose_i.centre.x();
-        const double shift = L * nearest_integer(dx / L);
-        dx -= shift;
+        const double shift = image_shift(L, pose_i.centre.x(), pose_j.centre.x());
+        const double dx = (pose_j.centre.x() - pose_i.centre.x()) - shift;
         const double dy = pose_j.centre.y() - pose_i.centre.y();
         const double reach = radius_[i] + radius_[j] + reach_margin;
         if (dx * dx + dy * dy >= reach * reach) return;  // bounding circles apart
@@ -935,9 +934,9 @@ class ContactForceField {
     const RankedBody& body_b = body_[c.slot.b];
     const Vec2& centre_a = body_a.centre();
     const Vec2& centre_b = body_b.centre();
-    const double L = boundary_.length();
-    c.shift = neighbours_.shifts_cached() ? c.slot.shift
-                                          : L * nearest_integer((centre_b.x() - centre_a.x()) / L);
+    c.shift = neighbours_.shifts_cached()
+                  ? c.slot.shift
+                  : image_shift(boundary_.length(), centre_a.x(), centre_b.x());
     c.dx = (centre_b.x() - c.shift) - centre_a.x();
     c.dy = centre_b.y() - centre_a.y();
     const double reach = body_a.radius + body_b.radius;
@@ -948,6 +947,11 @@ class ContactForceField {
     return !(c.d2 >= reach * reach);  // not `<`: a NaN distance is not skipped here
   }
 
+  /// x-offset of the periodic image of a body at x = xb nearest to one at xa in a box of length L:
+  /// the image lies at xb - image_shift(L, xa, xb).
+  [[gnu::always_inline]] static double image_shift(double L, double xa, double xb) {
+    return L * nearest_integer((xb - xa) / L);
+  }
   /// The image of body b nearest to a, built in registers (no partial store).
   [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
     return image_pose(c.slot.b, c.shift);
@@ -1215,6 +1219,7 @@ class ContactForceField {
     for (std::size_t q = 0; q < n; ++q) {
       const DiscCandidate& k = cand[q];
       const PairSlot slot{k.a, k.b, 0.0};
+      const double d2 = k.dx * k.dx + k.dy * k.dy;
       const bool deferred = Deferring && k.deferred >= 0;
       const std::uint8_t mask = deferred ? defer_mask_[k.pair] : 0;
       Deferred* const out =
@@ -1230,19 +1235,17 @@ class ContactForceField {
         c.slot = slots[c.pair];
         c.mask = mask;
         c.out = out;
-        c.shift = neighbours_.shifts_cached() ? c.slot.shift : shift_of(k.a, k.b);
+        c.shift =
+            neighbours_.shifts_cached()
+                ? c.slot.shift
+                : image_shift(boundary_.length(), body_[k.a].centre().x(), body_[k.b].centre().x());
         c.dx = k.dx;
         c.dy = k.dy;
-        c.d2 = k.dx * k.dx + k.dy * k.dy;
+        c.d2 = d2;
         return c;
       };
-      disc_pair<Recording>(s, l, slot, k.dx, k.dy, k.dx * k.dx + k.dy * k.dy, mask, out, start);
+      disc_pair<Recording>(s, l, slot, k.dx, k.dy, d2, mask, out, start);
     }
-  }
-  /// x-offset of the image of body b nearest to body a (pair_in_reach's, without a cached shift).
-  [[gnu::always_inline]] double shift_of(std::int32_t a, std::int32_t b) const {
-    const double L = boundary_.length();
-    return L * nearest_integer((body_[b].centre().x() - body_[a].centre().x()) / L);
   }
   /// gather_in_reach for discs: the DiscCandidates of the pairs [p0, p1) whose bounding circles
   /// overlap, without a branch on that test, by pair_in_reach's operations; returns their number.
@@ -1271,8 +1274,7 @@ class ContactForceField {
       const RankedBody& body_b = bodies[b];
       const Vec2& centre_a = body_a.centre();
       const Vec2& centre_b = body_b.centre();
-      const double shift =
-          ShiftsCached ? slot.shift : L * nearest_integer((centre_b.x() - centre_a.x()) / L);
+      const double shift = ShiftsCached ? slot.shift : image_shift(L, centre_a.x(), centre_b.x());
       const double dx = (centre_b.x() - shift) - centre_a.x();
       const double dy = centre_b.y() - centre_a.y();
       const double reach = body_a.radius + body_b.radius;
