@@ -7,9 +7,9 @@
 // - the cached separation certificates (geometry/separation_certificate.hpp, apart_deadline):
 //   every pair the cache vouches for is apart, and a run with the cache is the run without it,
 //   bit for bit, whatever the threads and the shape of the pair loop.
-// And the gathered disc loop's own record of a pair (ContactForceField::DiscCandidate): against
-// the branching loop, the same sums and recorded contacts to the bit, concentric discs included,
-// with the recording on and off.
+// And the gathered loops' own records of a pair (ContactForceField::DiscCandidate and
+// EllipseCandidate): against the branching loop, the same sums and recorded contacts to the bit,
+// concentric discs included, with the recording on and off.
 #include <gtest/gtest.h>
 
 #include <bench/peers/scene.hpp>
@@ -218,6 +218,21 @@ TEST(CertificateCache, VouchesOnlyForPairsThatAreApart) {
   EXPECT_GT(vouched, 60L * 200) << "the cache vouched for too few pairs: the check is vacuous";
 }
 
+/// How many listed pairs have another nearest image of j at `now` than at `build` (box length L):
+/// the pairs whose image shift a loop must take anew.
+int flipped_images(const std::vector<NeighbourPair>& pairs, const state_type& build,
+                   const state_type& now, double L) {
+  int flipped = 0;
+  for (const auto& p : pairs) {
+    auto shift = [&](const state_type& y) {
+      const double dx = y[3 * static_cast<std::size_t>(p.j)] - y[3 * static_cast<std::size_t>(p.i)];
+      return std::nearbyint(dx / L);
+    };
+    flipped += shift(now) != shift(build);
+  }
+  return flipped;
+}
+
 /// What one evaluation of a disc field gives: the sums in user order, the statistics and the
 /// recorded contacts (pair, image of b, normal, overlap), each as raw bits.
 struct DiscEvaluation {
@@ -304,16 +319,7 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
     ContactForceField<Disc, Hookean, Unbounded> field(shapes, Unbounded{L}, Hookean({1.0}), 0.3);
     field.force_rebuild(x);
     EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
-    // the pairs whose nearest image at `moved` is not the one at x (their shift is taken anew)
-    int flipped = 0;
-    for (const auto& p : field.neighbours().pairs()) {
-      auto shift = [&](const state_type& y) {
-        const double dx =
-            y[3 * static_cast<std::size_t>(p.j)] - y[3 * static_cast<std::size_t>(p.i)];
-        return std::nearbyint(dx / L);
-      };
-      flipped += shift(moved) != shift(x);
-    }
+    const int flipped = flipped_images(field.neighbours().pairs(), x, moved, L);
     if (L < 5.0) {
       EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
     }
@@ -338,6 +344,127 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
         EXPECT_EQ(plain.sums, reference.sums)
             << "box " << L << ", " << threads << " threads, gather " << gather << ", at build "
             << at_build << ", not recording";
+      }
+    }
+  }
+}
+
+/// What one evaluation of an ellipse field gives at x after two at x_build (the first leaves
+/// warm starts, the second caches the certificates of the pairs they prove apart): the sums in user
+/// order (forces, torques, counts), the statistics and, record, the recorded contacts, each as raw
+/// bits; cached: how many listed pairs the cache vouched for before the second evaluation.
+struct EllipseEvaluation {
+  std::vector<std::uint64_t> sums, contacts;
+  long contacts_flowing = 0;
+  int cached = 0;
+  long rebuilds = 0;  // by the evaluation at x (none: it runs on the list built at x_build)
+};
+EllipseEvaluation evaluate_ellipses(ContactForceField<Ellipse, Hookean, Unbounded> field,
+                                    const std::vector<Ellipse>& shapes, const state_type& x_build,
+                                    const state_type& x, int threads, bool gather, bool record) {
+  field.set_threads(threads, 0);
+  field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+  field.set_contact_recording(record);
+  field.force_rebuild(x_build);
+  EvaluationRecord first, rec;
+  field.compute(shapes, x_build, first);  // the warm starts
+  field.compute(shapes, x_build, first);  // the certificates they give, cached
+  EllipseEvaluation e;
+  for (std::size_t p = 0; p < field.neighbours().pairs().size(); ++p)
+    e.cached += field.certificate_cached(p);
+  const long builds = field.neighbours().builds();
+  field.compute(shapes, x, rec);
+  e.rebuilds = field.neighbours().builds() - builds;
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    e.sums.push_back(bits(field.fx()[i]));
+    e.sums.push_back(bits(field.fy()[i]));
+    e.sums.push_back(bits(field.torque()[i]));
+    e.sums.push_back(static_cast<std::uint64_t>(field.contact_counts()[i]));
+  }
+  e.sums.push_back(bits(rec.overlap_sum));
+  e.sums.push_back(bits(rec.overlap_max));
+  e.contacts_flowing = rec.contacts_flowing;
+  if (!record) return e;
+  const bool recorded = field.visit_recorded_contacts(
+      x,
+      [&](const NeighbourPair& p, const Pose& pose_a, const Pose& pose_b, const Vec2& n, double o) {
+        // the image of b nearest to a (an oracle of its own: the branching loop records through
+        // the same final pass)
+        const double L = field.boundary().length();
+        EXPECT_LE(std::abs(pose_b.centre.x() - pose_a.centre.x()), 0.5 * L)
+            << "pair " << p.i << ", " << p.j << ": not the nearest image";
+        e.contacts.insert(
+            e.contacts.end(),
+            {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
+             bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()), bits(o)});
+      });
+  EXPECT_TRUE(recorded);
+  return e;
+}
+
+TEST(EllipseLoop, GatheringRecordsWhatBranchingRecordsWithTheCacheAndWithoutCachedShifts) {
+  // The gathered ellipse loop keeps a pair between its passes as an EllipseCandidate (the ranks,
+  // the list index, the deferred slot and the x of b's image), tests the cached certificate in
+  // the same pass as the reach, and reads the slot and the image shift again for the recording:
+  // the same sums, torques, statistics and recorded contacts, bit for bit, as the branching
+  // loop, with one thread and with two and four (deferred contributions), recording on and off;
+  // and every recorded contact is with the image of b nearest to a. Two boxes: one whose image
+  // shifts are cached (and so the certificates), and one of two columns, too short for that,
+  // where some pairs' nearest image flips between the build and the evaluation compared (the
+  // bodies move by up to 0.09 and turn by up to 0.03 in between, within the list's reach).
+  for (const auto& [L, columns] : {std::pair{20.0, 10}, {4.0, 2}}) {
+    const int rows = 24;
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> size(1.6, 2.4), jitter(-0.04, 0.04), turn(-0.2, 0.2);
+    std::vector<Ellipse> shapes;
+    state_type x;
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < columns; ++c) {
+        const double a = size(rng);
+        shapes.emplace_back(a, a / 3.0);
+        x.insert(x.end(),
+                 {(c + 0.5) * L / columns + jitter(rng), 0.6 * r + jitter(rng), turn(rng)});
+      }
+    // The list built (and the first two evaluations made) with the rows drawn together in
+    // pairs by 0.1 (rows 2m and 2m + 1), so that the evaluation compared loses contacts, some
+    // of them deferred, whose deferred slots it must clear.
+    state_type squeezed = x, moved = x;
+    for (std::size_t k = 0; k < x.size(); k += 3)
+      squeezed[k + 1] += (k / 3 / columns) % 2 ? -0.05 : 0.05;
+    for (std::size_t k = 0; k < moved.size(); k += 3) {
+      moved[k] += jitter(rng);
+      moved[k + 1] += jitter(rng);
+      moved[k + 2] += 0.15 * turn(rng);
+    }
+    ContactForceField<Ellipse, Hookean, Unbounded> field(shapes, Unbounded{L}, Hookean({1.0}), 0.3);
+    field.force_rebuild(squeezed);
+    EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
+    const int flipped = flipped_images(field.neighbours().pairs(), squeezed, moved, L);
+    if (L < 5.0) {
+      EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
+    }
+    const EllipseEvaluation reference =
+        evaluate_ellipses(field, shapes, squeezed, moved, 1, false, true);
+    ASSERT_GT(reference.contacts_flowing, static_cast<long>(shapes.size()) / 2)
+        << "too few contacts: the comparison is nearly vacuous";
+    ASSERT_EQ(reference.rebuilds, 0) << "box " << L << ": the moves outgrew the list";
+    if (L > 5.0) {
+      EXPECT_GT(reference.cached, static_cast<int>(shapes.size()) / 4)
+          << "the cache vouched for too few pairs: its pass is barely exercised";
+    } else {
+      EXPECT_EQ(reference.cached, 0) << "a certificate cached without cached shifts";
+    }
+    for (const auto& [threads, gather] : {std::pair{1, true}, {2, false}, {2, true}, {4, true}}) {
+      for (const bool record : {true, false}) {
+        const EllipseEvaluation e =
+            evaluate_ellipses(field, shapes, squeezed, moved, threads, gather, record);
+        EXPECT_EQ(e.sums, reference.sums) << "box " << L << ", " << threads << " threads, gather "
+                                          << gather << ", record " << record;
+        if (record) {
+          EXPECT_EQ(e.contacts, reference.contacts)
+              << "box " << L << ", " << threads << " threads, gather " << gather;
+        }
       }
     }
   }

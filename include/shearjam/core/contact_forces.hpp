@@ -956,6 +956,15 @@ class ContactForceField {
   [[gnu::always_inline]] Pose image_pose(const PairStart& c) const {
     return image_pose(c.slot.b, c.shift);
   }
+  /// Ranked body b with its centre's x set to image_x (the x of its image, x_b - shift).
+  [[gnu::always_inline]] Pose image_pose_at(std::int32_t b, double image_x) const {
+    const auto& image_b = body_[b].pose();
+    Pose pose_b;
+    pose_b.centre = Vec2{image_x, image_b.centre.y()};
+    pose_b.theta = image_b.theta;
+    pose_b.axis = image_b.axis;
+    return pose_b;
+  }
   /// Ranked body b shifted by -shift in x.
   [[gnu::always_inline]] Pose image_pose(std::int32_t b, double shift) const {
     const auto& image_b = body_[b].pose();  // a reference, or a disc's centre-only pose
@@ -1295,21 +1304,25 @@ class ContactForceField {
     return n;
   }
 
+  /// An ellipse pair as the batched loop keeps it between its passes: 32 B (a PairStart is 64),
+  /// the list index, the ranks, the deferred slot and x of b's image nearest to a; the rest is
+  /// read again where needed.
+  struct EllipseCandidate {
+    std::int32_t a, b;      // ranks (b: or a wall body's index)
+    std::uint32_t pair;     // its index p in the list
+    std::int32_t deferred;  // its slot in defer_buffer_ (Deferring), or -1
+    double image_x;         // x_b - shift: x of b's image nearest to a
+    std::int32_t result;    // >= 0: its batch job; < 0: -1 - its scalar result
+  };
+  static_assert(sizeof(EllipseCandidate) == 32);
   /// One thread's work arrays for batched_block, sized for a block (allocated once).
   struct BatchScratch {
-    struct Candidate {
-      PairStart start;
-      Vec2 centre_b;
-      std::int32_t result;  // >= 0: its batch job; < 0: -1 - its scalar result
-    };
-    std::vector<Candidate> candidates;
-    std::vector<PairStart> in_reach;  // gathered pairs within reach (batched_block, gather)
+    std::vector<EllipseCandidate> candidates;
     std::vector<ContactJob<Ellipse, Ellipse>> jobs;
     std::vector<ContactGeometry> geometry, scalar_geometry;
     std::unique_ptr<bool[]> overlapping, scalar_overlapping;
     BatchScratch()
         : candidates(block_pairs),
-          in_reach(block_pairs),
           jobs(block_pairs),
           geometry(block_pairs),
           scalar_geometry(block_pairs),
@@ -1318,9 +1331,8 @@ class ContactForceField {
     BatchScratch(const BatchScratch&) : BatchScratch() {}
     BatchScratch& operator=(const BatchScratch&) { return *this; }
     static constexpr std::size_t bytes() {
-      return block_pairs *
-             (sizeof(Candidate) + sizeof(PairStart) + sizeof(ContactJob<Ellipse, Ellipse>) +
-              2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
+      return block_pairs * (sizeof(EllipseCandidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
+                            2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
     }
   };
   /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
@@ -1331,30 +1343,29 @@ class ContactForceField {
   void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, bool gather, BatchScratch& b,
                      BlockStats& s) {
     auto& pairs = neighbours_.pairs();
+    EllipseCandidate* const cand = b.candidates.data();
     std::size_t nc = 0, nj = 0, ns = 0;
-    // A candidate (kept: bounding circles overlap and not certified apart) and its job, written
-    // at the next free place whatever keep says, and kept by advancing the counts.
-    auto add_candidate = [&](const PairStart& c, const Pose& pose_b, bool keep) {
-      NeighbourPair& pair = pairs[c.pair];
-      const RankedBody& a = body_[c.slot.a];
-      auto& cand = b.candidates[nc];
-      cand.start = c;
-      cand.centre_b = pose_b.centre;
-      if (c.slot.b < n_) {
-        b.jobs[nj] = {&a.shape(), &a.pose(), &body_[c.slot.b].shape(), pose_b, &pair.warm};
-        cand.result = static_cast<std::int32_t>(nj);
+    // Candidate k, whose image of b has pose pose_b, with its job written at the next free
+    // place whatever keep says, and kept (into cand[nc], which may be k itself) by advancing the
+    // counts.
+    auto add_candidate = [&](EllipseCandidate k, const Pose& pose_b, bool keep) {
+      NeighbourPair& pair = pairs[k.pair];
+      const RankedBody& a = body_[k.a];
+      if (k.b < n_) {
+        b.jobs[nj] = {&a.shape(), &a.pose(), &body_[k.b].shape(), pose_b, &pair.warm};
+        k.result = static_cast<std::int32_t>(nj);
         nj += keep;
       } else if constexpr (batched_walls) {
-        b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[c.slot.b - n_], pose_b, &pair.warm};
-        cand.result = static_cast<std::int32_t>(nj);
+        b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[k.b - n_], pose_b, &pair.warm};
+        k.result = static_cast<std::int32_t>(nj);
         nj += keep;
       } else {
         if (!keep) return;  // a wall pair (few, and a predictable branch on the wall test)
-        b.scalar_overlapping[ns] =
-            contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_], pose_b,
-                                   &pair.warm, b.scalar_geometry[ns]);
-        cand.result = -1 - static_cast<std::int32_t>(ns++);
+        b.scalar_overlapping[ns] = contact_if_overlapping(
+            a.shape(), a.pose(), wall_shapes_[k.b - n_], pose_b, &pair.warm, b.scalar_geometry[ns]);
+        k.result = -1 - static_cast<std::int32_t>(ns++);
       }
+      cand[nc] = k;
       nc += keep;
     };
     if (!gather) {
@@ -1363,39 +1374,96 @@ class ContactForceField {
         if (!pair_in_reach<Deferring>(p, d, c)) continue;
         const Pose pose_b = image_pose(c);
         if (certified_apart(pairs[p], c, pose_b)) continue;
-        add_candidate(c, pose_b, true);
+        const std::int32_t deferred =
+            Deferring && c.out ? static_cast<std::int32_t>(c.out - defer_buffer_.data()) : -1;
+        add_candidate({c.slot.a, c.slot.b, c.pair, deferred, pose_b.centre.x(), 0}, pose_b, true);
       }
     } else {
       // Both tests without a branch on their outcome (reach_block says why): the pairs within
-      // reach gathered first, then the certificate on those only.
-      std::size_t nr = gather_in_reach<Deferring>(p0, p1, d, b.in_reach.data());
-      if constexpr (cached_certificates) {
-        // The pairs whose cached certificate holds dropped first, again without a branch.
-        std::size_t kept = 0;
-        for (std::size_t q = 0; q < nr; ++q) {
-          const PairStart c = b.in_reach[q];
-          b.in_reach[kept] = c;
-          kept += !cached_apart(pairs[c.pair], c);
-        }
-        nr = kept;
-      }
+      // reach that no cached certificate vouches for gathered first, then the certificate on
+      // those only, compacted in place.
+      const bool cached = cached_certificates && certificate_cache_;
+      const std::size_t nr =
+          neighbours_.shifts_cached()
+              ? (cached ? gather_ellipse_candidates<Deferring, true, true>(p0, p1, d, cand)
+                        : gather_ellipse_candidates<Deferring, true, false>(p0, p1, d, cand))
+              : gather_ellipse_candidates<Deferring, false, false>(p0, p1, d, cand);
       for (std::size_t q = 0; q < nr; ++q) {
-        const PairStart& c = b.in_reach[q];
-        const Pose pose_b = image_pose(c);
-        add_candidate(c, pose_b, !certified_apart<true>(pairs[c.pair], c, pose_b));
+        const EllipseCandidate k = cand[q];
+        const Pose pose_b = image_pose_at(k.b, k.image_x);
+        PairStart c;  // what the certificate reads of it
+        c.slot = PairSlot{k.a, k.b, 0.0};
+        add_candidate(k, pose_b, !certified_apart<true>(pairs[k.pair], c, pose_b));
       }
     }
     contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
                                  b.overlapping.get());
+    const PairSlot* const slots = neighbours_.slots().data();
     for (std::size_t q = 0; q < nc; ++q) {
-      const auto& cand = b.candidates[q];
-      const std::size_t r =
-          static_cast<std::size_t>(cand.result >= 0 ? cand.result : -1 - cand.result);
-      const bool overlapping = cand.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
+      const EllipseCandidate& k = cand[q];
+      const std::size_t r = static_cast<std::size_t>(k.result >= 0 ? k.result : -1 - k.result);
+      const bool overlapping = k.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
       if (!overlapping) continue;
-      add_geometry<Recording>(s, cand.start, cand.centre_b,
-                              cand.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
+      PairStart c;  // what add_geometry reads of the PairStart pair_in_reach gave this pair
+      c.slot = slots[k.pair];
+      c.pair = k.pair;
+      const bool deferred = Deferring && k.deferred >= 0;
+      c.mask = deferred ? defer_mask_[k.pair] : 0;
+      c.out = deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
+      if constexpr (Recording)
+        c.shift =
+            neighbours_.shifts_cached()
+                ? c.slot.shift
+                : image_shift(boundary_.length(), body_[k.a].centre().x(), body_[k.b].centre().x());
+      add_geometry<Recording>(s, c, Vec2{k.image_x, body_[k.b].centre().y()},
+                              k.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
     }
+  }
+  /// The EllipseCandidates of the pairs [p0, p1) whose bounding circles overlap and, Cached,
+  /// whose cached certificate does not hold (cached_apart), without a branch on either test, by
+  /// pair_in_reach's and cached_apart's operations; returns their number. ShiftsCached: whether
+  /// the list's image shifts hold (Cached implies it: a cached certificate is about one image).
+  template <bool Deferring, bool ShiftsCached, bool Cached>
+  [[gnu::always_inline]] std::size_t gather_ellipse_candidates(std::size_t p0, std::size_t p1,
+                                                               std::int32_t& d,
+                                                               EllipseCandidate* out) {
+    static_assert(ShiftsCached || !Cached);
+    const PairSlot* const slots = neighbours_.slots().data();
+    const NeighbourPair* const pairs = neighbours_.pairs().data();
+    const RankedBody* const bodies = body_.data();
+    const double* const odometer = cached_certificates && Cached ? odometer_.data() : nullptr;
+    const double L = boundary_.length();
+    std::size_t n = 0;
+    for (std::size_t p = p0; p < p1; ++p) {
+      const PairSlot& slot = slots[p];
+      const std::int32_t a = slot.a, b = slot.b;
+      const RankedBody& body_a = bodies[a];
+      const RankedBody& body_b = bodies[b];
+      const Vec2& centre_a = body_a.centre();
+      const Vec2& centre_b = body_b.centre();
+      const double shift = ShiftsCached ? slot.shift : image_shift(L, centre_a.x(), centre_b.x());
+      const double image_x = centre_b.x() - shift;
+      const double dx = image_x - centre_a.x();
+      const double dy = centre_b.y() - centre_a.y();
+      const double reach = body_a.radius + body_b.radius;
+      EllipseCandidate& c = out[n];
+      c.a = a;
+      c.b = b;
+      c.pair = static_cast<std::uint32_t>(p);
+      if constexpr (Deferring) {
+        c.deferred = -1;
+        if (defer_mask_[p]) {
+          c.deferred = d++;
+          defer_buffer_[static_cast<std::size_t>(c.deferred)] = Deferred{};
+        }
+      }
+      c.image_x = image_x;
+      bool keep = !(dx * dx + dy * dy >= reach * reach);  // not `<`: a NaN distance is kept
+      if constexpr (Cached)
+        keep &= !separation::still_apart(pairs[p].warm, odometer[a] + odometer[b]);
+      n += keep;
+    }
+    return n;
   }
 
   /// Adds one contact of overlap delta, force f on b (-f on a) and torques ta, tb to the ranked
