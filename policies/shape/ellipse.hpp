@@ -27,13 +27,15 @@ struct Ellipse {
   double bounding_radius() const { return a / 2.0; }
 
   double support(const Vec2& n, double theta) const {
-    const double c = std::cos(theta), s = std::sin(theta);
+    const Vec2 e = unit(theta);  // the major axis, as a Pose holds it
+    const double c = e.x(), s = e.y();
     const double nu = c * n.x() + s * n.y();   // n along the major axis
     const double nv = -s * n.x() + c * n.y();  // n along the minor axis
     return std::sqrt(0.25 * (a * a * nu * nu + b * b * nv * nv));
   }
   Vec2 support_point(const Vec2& n, double theta) const {
-    const double c = std::cos(theta), s = std::sin(theta);
+    const Vec2 e = unit(theta);  // the major axis, as a Pose holds it
+    const double c = e.x(), s = e.y();
     const double nu = c * n.x() + s * n.y();
     const double nv = -s * n.x() + c * n.y();
     const double pu = 0.25 * a * a * nu, pv = 0.25 * b * b * nv;

@@ -14,12 +14,6 @@ using Vec2 = Eigen::Vector2d;
 /// Scalar 2D cross product a_x b_y - a_y b_x (the z component of a x b).
 inline double cross(const Vec2& a, const Vec2& b) { return a.x() * b.y() - a.y() * b.x(); }
 
-/// Unit vector at angle phi from the x axis (counter-clockwise positive).
-inline Vec2 unit(double phi) { return {std::cos(phi), std::sin(phi)}; }
-
-/// The vector rotated by +90 degrees: (-y, x).
-inline Vec2 perp(const Vec2& v) { return {-v.y(), v.x()}; }
-
 /// std::nearbyint(v) in the default rounding mode (to nearest, ties to even), inline: for
 /// |v| < 2^52 the sum |v| + 2^52 lies where doubles are spaced by 1, so it rounds |v| to an
 /// integer and subtracting 2^52 again is exact; copysign keeps nearbyint's sign (also of a zero
@@ -31,6 +25,50 @@ inline double nearest_integer(double v) {
   if (!(a < two52)) return v;
   return std::copysign((a + two52) - two52, v);
 }
+
+/// Unit vector at angle phi from the x axis (counter-clockwise positive): (cos phi, sin phi),
+/// each within 1.2e-16 of the exact value (tests/vec_test.cpp, against libm) and the same bits on
+/// every machine and libm, inline and branch-free for |phi| <= 1e5 (one libm sincos cost a
+/// tenth of an ellipse's particle-step; docs/performance.md, session 18):
+/// - phi = j pi/2 + r, j = nearest integer to phi 2/pi, |r| <= pi/4 (Cody-Waite: pi/2 in three
+///   parts p1 + p2 + p3, p1 and p2 of 27 bits so that j p1 and j p2 are exact for |j| < 2^26);
+/// - cos r and sin r by the minimax polynomials of Cephes' sin.c (the degree-14 and 13 ones in
+///   r), 1 - r^2/2 with its rounding error added back (as fdlibm's __kernel_cos);
+/// - the quadrant j mod 4 swaps and negates them.
+/// Larger |phi| (and inf, NaN) go to std::cos and std::sin.
+inline Vec2 unit(double phi) {
+  if (!(std::abs(phi) <= 1e5)) return {std::cos(phi), std::sin(phi)};
+  constexpr double two_over_pi = 0.63661977236758134308;
+  constexpr double p1 = 0x1.921fb54p+0, p2 = 0x1.10b461p-30, p3 = 0x1.a62633145c06ep-58;
+  const double j = nearest_integer(phi * two_over_pi);
+  const double r = ((phi - j * p1) - j * p2) - j * p3;
+  const double z = r * r;
+  const double ps = ((((1.58962301576546568060e-10 * z - 2.50507477628578072866e-8) * z +
+                       2.75573136213857245213e-6) *
+                          z -
+                      1.98412698295895385996e-4) *
+                         z +
+                     8.33333333332211858878e-3) *
+                        z -
+                    1.66666666666666307295e-1;
+  const double pc = ((((-1.13585365213876817300e-11 * z + 2.08757008419747316778e-9) * z -
+                       2.75573141792967388112e-7) *
+                          z +
+                      2.48015872888517045348e-5) *
+                         z -
+                     1.38888888888730564116e-3) *
+                        z +
+                    4.16666666666665929218e-2;
+  const double sin_r = r + r * (z * ps);
+  const double hz = 0.5 * z, w = 1.0 - hz;
+  const double cos_r = w + (((1.0 - w) - hz) + (z * z) * pc);
+  const long q = static_cast<long>(j) & 3;  // two's complement: j mod 4 also for j < 0
+  const double c = (q & 1) ? sin_r : cos_r, s = (q & 1) ? cos_r : sin_r;
+  return {(q == 1 || q == 2) ? -c : c, (q & 2) ? -s : s};
+}
+
+/// The vector rotated by +90 degrees: (-y, x).
+inline Vec2 perp(const Vec2& v) { return {-v.y(), v.x()}; }
 
 /// std::sqrt(v) for a v that is not negative (or is NaN), to the same bit (sqrt is correctly
 /// rounded), without the test and the call that std::sqrt keeps for errno when v < 0 (GCC
