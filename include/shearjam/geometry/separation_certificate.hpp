@@ -28,9 +28,9 @@ namespace shearjam::separation {
 
 /// Support function h(n) of a body with its axis precomputed in the pose (no trigonometry).
 inline double support(const Disc& d, const Pose&, const Vec2&) { return 0.5 * d.diameter; }
-inline double support(const Ellipse& e, const Pose& p, const Vec2& n) {
+[[gnu::always_inline]] inline double support(const Ellipse& e, const Pose& p, const Vec2& n) {
   const double c = n.dot(p.axis), s = cross(p.axis, n);  // n along the major and minor axes
-  return 0.5 * std::sqrt(e.a * e.a * c * c + e.b * e.b * s * s);
+  return 0.5 * sqrt_nonnegative(e.a * e.a * c * c + e.b * e.b * s * s);  // a sum of squares
 }
 inline double support(const Spherocylinder& s, const Pose& p, const Vec2& n) {
   return 0.5 * (s.a - s.b) * std::abs(n.dot(p.axis)) + 0.5 * s.b;
@@ -45,7 +45,8 @@ inline constexpr double margin = 1e-9;
 /// By how much the warm-start normal n proves the bodies apart, f(n) - margin (h_i + h_j) in
 /// length units (> 0: certified, when warm.valid); the certificate's own arithmetic.
 template <class SI, class SJ>
-double excess(const SI& si, const Pose& pi_, const SJ& sj, const Pose& pj, const WarmStart& warm) {
+[[gnu::always_inline]] inline double excess(const SI& si, const Pose& pi_, const SJ& sj,
+                                            const Pose& pj, const WarmStart& warm) {
   const Vec2 n = warm.normal();
   const double hi = support(si, pi_, n), hj = support(sj, pj, -n);
   return (n.dot(pj.centre - pi_.centre) - hi - hj) - margin * (hi + hj);
