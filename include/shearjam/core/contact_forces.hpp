@@ -414,7 +414,7 @@ class ContactForceField {
       if (rt.size() != static_cast<std::size_t>(n_)) return infinity;
       const double u = parallel_max(n_, [&](std::int32_t i) {
         const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
-        return std::sqrt(dx * dx + dy * dy) + radius_[i] * std::abs(x[3 * i + 2] - rt[i]);
+        return sqrt_nonnegative(dx * dx + dy * dy) + radius_[i] * std::abs(x[3 * i + 2] - rt[i]);
       });
       return std::max(u, std::sqrt(walls2));
     } else {

@@ -116,7 +116,7 @@ struct EllipseModel {
     const double c = n.dot(e), s = cross(e, n);
     const double k = B - A, kcs = k * c * s, k2 = k * (c * c - s * s);
     const double g = A * c * c + B * s * s;
-    const double h = std::sqrt(g), ig = 1.0 / g;
+    const double h = sqrt_nonnegative(g), ig = 1.0 / g;  // g >= 0 (or NaN)
     const double inv = h * ig;
     const double h1 = kcs * inv;
     const double h2 = (k2 - kcs * kcs * ig) * inv;

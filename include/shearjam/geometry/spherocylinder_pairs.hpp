@@ -172,7 +172,7 @@ inline SegmentPair segment_pair(const Vec2& r, const Vec2& ei, double Li, const 
     out.distance = best_d;
     out.normal = best_n;
   } else {
-    const double d = std::sqrt(best_d2);
+    const double d = sqrt_nonnegative(best_d2);
     out.distance = d;
     if (d > 0.0) {
       out.normal = best_n / d;
