@@ -1,13 +1,15 @@
 // The batched ellipse-ellipse contacts (geometry/ellipse_pair_batch.hpp) against the scalar
 // calls, pair by pair and bit for bit, on every instruction set the machine runs: the lanes must
 // give contact()'s and contact_if_overlapping()'s results and warm starts exactly, for any batch
-// length, with the pairs the lanes cannot settle left to the scalar call.
+// length, with the pairs the lanes cannot settle left to the scalar call; and the certified batch
+// gives the separation certificate's verdict (separation_certificate.hpp) exactly before it.
 #include <gtest/gtest.h>
 
 #include <cstring>
 #include <random>
 #include <shearjam/geometry/contact.hpp>
 #include <shearjam/geometry/ellipse_pair_batch.hpp>
+#include <shearjam/geometry/separation_certificate.hpp>
 #include <vector>
 
 namespace {
@@ -172,6 +174,65 @@ TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEver
     }
     EXPECT_GT(overlapping, long(kPairs) / 4);  // both outcomes occur
     EXPECT_LT(overlapping, 3 * long(kPairs) / 4);
+  }
+}
+
+TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBitForBit) {
+  // On every instruction set: excess and the verdict of the separation certificate along the warm
+  // start (separation::excess, certified_apart_unbranched) to the bit, no solve and the warm start
+  // untouched where it proves the pair apart, contact_if_overlapping() where it does not.
+  const PairSet set = near_contact_pairs(kPairs, 41);
+  const std::vector<WarmStart> warm0 = host_like_warm_starts(set, 42);
+  std::vector<WarmStart> warm_scalar = warm0;
+  std::vector<ContactGeometry> expected(kPairs);
+  std::vector<char> expected_flag(kPairs), expected_apart(kPairs);
+  std::vector<double> expected_excess(kPairs);
+  for (std::size_t p = 0; p < kPairs; ++p) {
+    expected_excess[p] =
+        separation::excess(set.si[p], set.pi[p], set.sj[p], set.pj[p], warm_scalar[p]);
+    expected_apart[p] = separation::certified_apart_unbranched(set.si[p], set.pi[p], set.sj[p],
+                                                               set.pj[p], warm_scalar[p]);
+    if (!expected_apart[p])
+      expected_flag[p] = contact_if_overlapping(set.si[p], set.pi[p], set.sj[p], set.pj[p],
+                                                &warm_scalar[p], expected[p]);
+  }
+  IsaGuard guard;
+  for (LaneIsa isa : runnable_isas()) {
+    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    std::vector<WarmStart> warm = warm0;
+    std::vector<ContactGeometry> got(kPairs);
+    std::unique_ptr<bool[]> flag(new bool[kPairs]), apart(new bool[kPairs]);
+    std::vector<double> excess(kPairs);
+    std::size_t p = 0;
+    for (std::size_t len = 0; p < kPairs; len = (len + 5) % 17) {
+      const std::size_t end = std::min(kPairs, p + len);
+      const auto jobs = jobs_of(set, warm, p, end);
+      certified_contact_if_overlapping_batch(jobs, got.data() + p, flag.get() + p,
+                                             excess.data() + p, apart.get() + p);
+      p = end;
+    }
+    long overlapping = 0, proved = 0;
+    for (std::size_t q = 0; q < kPairs; ++q) {
+      ASSERT_TRUE(same_bits(excess[q], expected_excess[q])) << "pair " << q << " isa " << int(isa);
+      ASSERT_EQ(apart[q], bool(expected_apart[q])) << "pair " << q << " isa " << int(isa);
+      ASSERT_TRUE(same_bits(warm[q], warm_scalar[q])) << "pair " << q << " isa " << int(isa);
+      ASSERT_EQ(warm[q].apart_until, warm_scalar[q].apart_until) << "pair " << q;
+      if (apart[q]) {
+        ++proved;
+        ASSERT_FALSE(flag[q]) << "pair " << q << " isa " << int(isa);
+        continue;
+      }
+      ASSERT_EQ(flag[q], bool(expected_flag[q])) << "pair " << q << " isa " << int(isa);
+      if (!flag[q]) continue;
+      ++overlapping;
+      ASSERT_TRUE(same_bits(got[q].signed_distance, expected[q].signed_distance) &&
+                  same_bits(got[q].normal, expected[q].normal) &&
+                  same_bits(got[q].contact_point, expected[q].contact_point))
+          << "pair " << q << " isa " << int(isa);
+    }
+    EXPECT_GT(proved, long(kPairs) / 4) << "isa " << int(isa);  // every outcome occurs
+    EXPECT_GT(overlapping, long(kPairs) / 4) << "isa " << int(isa);
+    EXPECT_LT(proved + overlapping, long(kPairs)) << "isa " << int(isa);
   }
 }
 

@@ -1320,19 +1320,22 @@ class ContactForceField {
     std::vector<EllipseCandidate> candidates;
     std::vector<ContactJob<Ellipse, Ellipse>> jobs;
     std::vector<ContactGeometry> geometry, scalar_geometry;
-    std::unique_ptr<bool[]> overlapping, scalar_overlapping;
+    std::vector<double> excess;  // the jobs' certificates (certified_contact_if_overlapping_batch)
+    std::unique_ptr<bool[]> overlapping, scalar_overlapping, apart;
     BatchScratch()
         : candidates(block_pairs),
           jobs(block_pairs),
           geometry(block_pairs),
           scalar_geometry(block_pairs),
+          excess(block_pairs),
           overlapping(new bool[block_pairs]),
-          scalar_overlapping(new bool[block_pairs]) {}
+          scalar_overlapping(new bool[block_pairs]),
+          apart(new bool[block_pairs]) {}
     BatchScratch(const BatchScratch&) : BatchScratch() {}
     BatchScratch& operator=(const BatchScratch&) { return *this; }
     static constexpr std::size_t bytes() {
       return block_pairs * (sizeof(EllipseCandidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
-                            2 * sizeof(ContactGeometry) + 2 * sizeof(bool));
+                            2 * sizeof(ContactGeometry) + sizeof(double) + 3 * sizeof(bool));
     }
   };
   /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
@@ -1345,43 +1348,40 @@ class ContactForceField {
     auto& pairs = neighbours_.pairs();
     EllipseCandidate* const cand = b.candidates.data();
     std::size_t nc = 0, nj = 0, ns = 0;
-    // Candidate k, whose image of b has pose pose_b, with its job written at the next free
-    // place whatever keep says, and kept (into cand[nc], which may be k itself) by advancing the
-    // counts.
-    auto add_candidate = [&](EllipseCandidate k, const Pose& pose_b, bool keep) {
+    // Candidate k (within reach, not vouched apart by a cached certificate), whose image of b
+    // has pose pose_b: an ellipse pair becomes a job of the certified batch, which tests its
+    // certificate in the lanes; a wall body of another shape is certified and solved here.
+    auto add_candidate = [&](EllipseCandidate k, const Pose& pose_b) {
       NeighbourPair& pair = pairs[k.pair];
       const RankedBody& a = body_[k.a];
       if (k.b < n_) {
         b.jobs[nj] = {&a.shape(), &a.pose(), &body_[k.b].shape(), pose_b, &pair.warm};
-        k.result = static_cast<std::int32_t>(nj);
-        nj += keep;
+        k.result = static_cast<std::int32_t>(nj++);
       } else if constexpr (batched_walls) {
         b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[k.b - n_], pose_b, &pair.warm};
-        k.result = static_cast<std::int32_t>(nj);
-        nj += keep;
+        k.result = static_cast<std::int32_t>(nj++);
       } else {
-        if (!keep) return;  // a wall pair (few, and a predictable branch on the wall test)
+        PairStart c;  // what the certificate reads of it
+        c.slot = PairSlot{k.a, k.b, 0.0};
+        if (certified_apart(pair, c, pose_b)) return;  // few, a predictable branch on the wall
         b.scalar_overlapping[ns] = contact_if_overlapping(
             a.shape(), a.pose(), wall_shapes_[k.b - n_], pose_b, &pair.warm, b.scalar_geometry[ns]);
         k.result = -1 - static_cast<std::int32_t>(ns++);
       }
-      cand[nc] = k;
-      nc += keep;
+      cand[nc++] = k;
     };
     if (!gather) {
       for (std::size_t p = p0; p < p1; ++p) {
         PairStart c;
-        if (!pair_in_reach<Deferring>(p, d, c)) continue;
+        if (!pair_in_reach<Deferring>(p, d, c) || cached_apart(pairs[p], c)) continue;
         const Pose pose_b = image_pose(c);
-        if (certified_apart(pairs[p], c, pose_b)) continue;
         const std::int32_t deferred =
             Deferring && c.out ? static_cast<std::int32_t>(c.out - defer_buffer_.data()) : -1;
-        add_candidate({c.slot.a, c.slot.b, c.pair, deferred, pose_b.centre.x(), 0}, pose_b, true);
+        add_candidate({c.slot.a, c.slot.b, c.pair, deferred, pose_b.centre.x(), 0}, pose_b);
       }
     } else {
-      // Both tests without a branch on their outcome (reach_block says why): the pairs within
-      // reach that no cached certificate vouches for gathered first, then the certificate on
-      // those only, compacted in place.
+      // The pairs within reach that no cached certificate vouches for, gathered without a
+      // branch on either test (reach_block says why).
       const bool cached = cached_certificates && certificate_cache_;
       const std::size_t nr =
           neighbours_.shifts_cached()
@@ -1390,18 +1390,21 @@ class ContactForceField {
               : gather_ellipse_candidates<Deferring, false, false>(p0, p1, d, cand);
       for (std::size_t q = 0; q < nr; ++q) {
         const EllipseCandidate k = cand[q];
-        const Pose pose_b = image_pose_at(k.b, k.image_x);
-        PairStart c;  // what the certificate reads of it
-        c.slot = PairSlot{k.a, k.b, 0.0};
-        add_candidate(k, pose_b, !certified_apart<true>(pairs[k.pair], c, pose_b));
+        add_candidate(k, image_pose_at(k.b, k.image_x));
       }
     }
-    contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
-                                 b.overlapping.get());
+    certified_contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
+                                           b.overlapping.get(), b.excess.data(), b.apart.get());
     const PairSlot* const slots = neighbours_.slots().data();
     for (std::size_t q = 0; q < nc; ++q) {
       const EllipseCandidate& k = cand[q];
       const std::size_t r = static_cast<std::size_t>(k.result >= 0 ? k.result : -1 - k.result);
+      if (k.result >= 0 && b.apart[r]) {  // proved apart: its certificate cached, nothing solved
+        PairStart c;
+        c.slot = PairSlot{k.a, k.b, 0.0};
+        cache_certificate(pairs[k.pair], c, true, b.excess[r]);
+        continue;
+      }
       const bool overlapping = k.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
       if (!overlapping) continue;
       PairStart c;  // what add_geometry reads of the PairStart pair_in_reach gave this pair

@@ -19,6 +19,7 @@
 #include <shearjam/geometry/common_normal.hpp>
 #include <shearjam/geometry/contact_geometry.hpp>
 #include <shearjam/geometry/ellipse_pairs.hpp>
+#include <shearjam/geometry/separation_certificate.hpp>
 #include <span>
 
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
@@ -159,27 +160,31 @@ inline std::size_t lane_width() {
 
 /// The whole groups of the selected instruction set's lanes among jobs[0, count): returns how many
 /// jobs it covered (count rounded down to its width), left[p] = 1 for those left to the scalar
-/// call.
-template <bool Full, class Job>
+/// call. Certified: the certificate first, into excess[p] and apart[p] (ellipse_pair_group).
+template <bool Full, bool Certified = false, class Job>
 std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeometry* out,
-                                bool* overlapping, unsigned char* left) {
+                                bool* overlapping, unsigned char* left, double* excess = nullptr,
+                                bool* apart = nullptr) {
   switch (ellipse_batch_isa()) {
 #if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
     case LaneIsa::avx2: {
       constexpr std::size_t W = lanes_avx2::lanes::W;
-      lanes_avx2::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      lanes_avx2::ellipse_pair_groups<Full, Certified>(jobs, count, out, overlapping, left, excess,
+                                                       apart);
       return count - count % W;
     }
     case LaneIsa::avx512: {
       constexpr std::size_t W = lanes_avx512::lanes::W;
-      lanes_avx512::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      lanes_avx512::ellipse_pair_groups<Full, Certified>(jobs, count, out, overlapping, left,
+                                                         excess, apart);
       return count - count % W;
     }
 #endif
 #if defined(SHEARJAM_ELLIPSE_LANES)
     case LaneIsa::sse2: {
       constexpr std::size_t W = lanes_sse2::lanes::W;
-      lanes_sse2::ellipse_pair_groups<Full>(jobs, count, out, overlapping, left);
+      lanes_sse2::ellipse_pair_groups<Full, Certified>(jobs, count, out, overlapping, left, excess,
+                                                       apart);
       return count - count % W;
     }
 #endif
@@ -189,14 +194,17 @@ std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeome
 }
 
 /// The batch: whole groups through the lanes, the last (partial) group padded with copies of its
-/// last pair that write to scratch, then the scalar call for every pair left over.
-template <bool Full>
+/// last pair that write to scratch, then the scalar call for every pair left over. Certified
+/// (not Full): each pair's separation certificate first (into excess and apart), and only the
+/// pairs it does not prove apart solved.
+template <bool Full, bool Certified = false>
 void ellipse_pair_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs, ContactGeometry* out,
-                        bool* overlapping) {
+                        bool* overlapping, double* excess = nullptr, bool* apart = nullptr) {
   using Job = ContactJob<Ellipse, Ellipse>;
   constexpr std::size_t chunk = 256, max_width = 16;
   unsigned char left[chunk];
   const std::size_t n = jobs.size();
+  // the scalar call of a pair whose certificate, if any, is known not to prove it apart
   auto scalar = [&](std::size_t p) {
     const Job& q = jobs[p];
     if constexpr (Full) {
@@ -205,11 +213,25 @@ void ellipse_pair_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs, Cont
       overlapping[p] = contact_if_overlapping(*q.si, *q.pose_i, *q.sj, q.pose_j, q.warm, out[p]);
     }
   };
+  // the scalar call of a pair the lanes did not see: its certificate first where Certified
+  auto scalar_alone = [&](std::size_t p) {
+    if constexpr (Certified) {
+      const Job& q = jobs[p];
+      excess[p] = separation::excess(*q.si, *q.pose_i, *q.sj, q.pose_j, *q.warm);
+      apart[p] = q.warm->valid & (excess[p] > 0.0);  // certified_apart_unbranched
+      if (apart[p]) {
+        overlapping[p] = false;
+        return;
+      }
+    }
+    scalar(p);
+  };
   std::size_t p0 = 0;
   while (p0 < n) {
     const std::size_t m = std::min(chunk, n - p0);
-    const std::size_t done = ellipse_pair_groups<Full>(
-        jobs.data() + p0, m, out + p0, overlapping ? overlapping + p0 : nullptr, left);
+    const std::size_t done = ellipse_pair_groups<Full, Certified>(
+        jobs.data() + p0, m, out + p0, overlapping ? overlapping + p0 : nullptr, left,
+        Certified ? excess + p0 : nullptr, Certified ? apart + p0 : nullptr);
     for (std::size_t k = 0; k < done; ++k)
       if (left[k]) scalar(p0 + k);
     if (done == m) {  // always for a whole chunk (a multiple of every width)
@@ -222,16 +244,26 @@ void ellipse_pair_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs, Cont
     Job pad[max_width];
     WarmStart warm[max_width];
     ContactGeometry g[max_width];
-    bool flag[max_width] = {};
+    bool flag[max_width] = {}, pad_apart[max_width] = {};
+    double pad_excess[max_width] = {};
     for (std::size_t k = 0; k < lanes; ++k) {
       pad[k] = jobs[p0 + done + std::min(k, tail - 1)];
       warm[k] = *pad[k].warm;
       pad[k].warm = &warm[k];
     }
-    const std::size_t padded = ellipse_pair_groups<Full>(pad, lanes, g, flag, left);
+    const std::size_t padded =
+        ellipse_pair_groups<Full, Certified>(pad, lanes, g, flag, left, pad_excess, pad_apart);
     for (std::size_t k = 0; k < tail; ++k) {
       const std::size_t p = p0 + done + k;
-      if (k >= padded || left[k]) {
+      if (k >= padded) {
+        scalar_alone(p);
+        continue;
+      }
+      if constexpr (Certified) {
+        excess[p] = pad_excess[k];
+        apart[p] = pad_apart[k];
+      }
+      if (left[k]) {
         scalar(p);
         continue;
       }
@@ -263,6 +295,18 @@ inline void contact_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs,
 inline void contact_if_overlapping_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs,
                                          ContactGeometry* out, bool* overlapping) {
   detail::ellipse_pair_batch<false>(jobs, out, overlapping);
+}
+
+/// contact_if_overlapping_batch() behind the separation certificate along each pair's warm-start
+/// normal (separation_certificate.hpp), as a host that only needs overlaps tests it first:
+/// excess[k] = separation::excess() and apart[k] = warm valid and excess[k] > 0, to the bit; a
+/// pair proved apart is not solved (overlapping[k] = false, its warm start untouched), the others
+/// as by contact_if_overlapping_batch(). The certificate runs in the lanes with the solve, whose
+/// gathered data it shares.
+inline void certified_contact_if_overlapping_batch(
+    std::span<const ContactJob<Ellipse, Ellipse>> jobs, ContactGeometry* out, bool* overlapping,
+    double* excess, bool* apart) {
+  detail::ellipse_pair_batch<false, true>(jobs, out, overlapping, excess, apart);
 }
 
 }  // namespace shearjam

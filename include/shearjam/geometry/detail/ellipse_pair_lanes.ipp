@@ -1,5 +1,6 @@
 // The ellipse-ellipse one-evaluation warm path (CommonNormal<EllipseModel, EllipseModel>::try_warm,
-// accept, polish, certified, then finish) on lanes::W pairs at once, in SIMD lanes.
+// accept, polish, certified, then finish) on lanes::W pairs at once, in SIMD lanes; optionally
+// preceded by the separation certificate along the warm-start normal (separation_certificate.hpp).
 //
 // Included once per instruction set by geometry/ellipse_pair_batch.hpp: for the baseline (each
 // 4-lane operation becomes two SSE2 operations), and under `#pragma GCC target("avx2")` (4 lanes,
@@ -32,9 +33,15 @@
 /// scalar call, 0 for those whose results are written here. Full: every field of
 /// ContactGeometry (as contact()); otherwise signed_distance, normal and contact_point of an
 /// overlapping lane and *overlapping (as contact_if_overlapping, which fills the rest too).
-template <bool Full, class Job>
+/// Certified (not Full): first the separation certificate along each warm-start normal
+/// (separation::excess, operation for operation), into excess[k] and apart[k] = warm valid and
+/// excess > 0; a lane it proves apart is not solved (not overlapping, its warm start untouched,
+/// left[k] = 0).
+template <bool Full, bool Certified, class Job>
 [[gnu::always_inline]] inline void ellipse_pair_group(const Job* jobs, ContactGeometry* out,
-                                                      bool* overlapping, unsigned char* left) {
+                                                      bool* overlapping, unsigned char* left,
+                                                      double* excess, bool* apart) {
+  static_assert(!(Full && Certified));
   using lanes::M;
   using lanes::V;
   constexpr int W = lanes::W;
@@ -65,9 +72,29 @@ template <bool Full, class Job>
           hbj = 0.5 * wid_j;
   const V rx = cjx - cix, ry = cjy - ciy;
 
+  // ---- Certified: separation::excess with separation::support of each ellipse, 0.5 sqrt(a a c c
+  // + b b s s) (c = n.e, s = e x n; -n for body j), in the scalar order
+  M proven_apart{};
+  if constexpr (Certified) {
+    const V ci = wnx * eix + wny * eiy, si_ = eix * wny - eiy * wnx;
+    const V mx = -wnx, my = -wny;
+    const V cj = mx * ejx + my * ejy, sj_ = ejx * my - ejy * mx;
+    V hi, hj;
+    lanes::sqrt_into(len_i * len_i * ci * ci + wid_i * wid_i * si_ * si_, hi);
+    lanes::sqrt_into(len_j * len_j * cj * cj + wid_j * wid_j * sj_ * sj_, hj);
+    hi = 0.5 * hi;
+    hj = 0.5 * hj;
+    const V e = ((wnx * rx + wny * ry) - hi - hj) - separation::margin * (hi + hj);
+    proven_apart = valid & (e > 0.0);
+    for (int k = 0; k < W; ++k) {
+      excess[k] = e[k];
+      apart[k] = proven_apart[k] != 0;
+    }
+  }
+
   // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
   V nx = wnx, ny = wny;
-  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15);
+  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15) & ~proven_apart;
 
   // ---- one stage of try_warm at the normal (mx, my): EllipseModel::eval for both bodies, f and
   // its derivatives, the series-reversion step d, and accept() with EllipseModel::bound4
@@ -178,7 +205,12 @@ template <bool Full, class Job>
     ok |= second & nd.accepted;
   }
   if (no_lane(ok)) {
-    for (int k = 0; k < W; ++k) left[k] = 1;
+    for (int k = 0; k < W; ++k) {
+      left[k] = !proven_apart[k];
+      if constexpr (Certified) {
+        if (proven_apart[k]) overlapping[k] = false;
+      }
+    }
     return;
   }
   Support& si = st.si;
@@ -213,8 +245,13 @@ template <bool Full, class Job>
     rad_j = Aj * Bj / (sj.h * sj.h * sj.h);
   }
   for (int k = 0; k < W; ++k) {
-    left[k] = !ok[k];
-    if (!ok[k]) continue;
+    left[k] = !ok[k] && !proven_apart[k];
+    if (!ok[k]) {
+      if constexpr (Certified) {
+        if (proven_apart[k]) overlapping[k] = false;
+      }
+      continue;
+    }
     WarmStart& warm = *jobs[k].warm;
     warm.nx = nx[k];  // WarmStart::store(g.normal)
     warm.ny = ny[k];
@@ -239,11 +276,14 @@ template <bool Full, class Job>
 
 /// The first count - count % W jobs, group by group: left[p] = 1 for each job p left to the
 /// scalar call. Out of line, compiled for the instruction set of the including region.
-template <bool Full, class Job>
+template <bool Full, bool Certified, class Job>
 [[gnu::noinline]] void ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeometry* out,
-                                           bool* overlapping, unsigned char* left) {
+                                           bool* overlapping, unsigned char* left, double* excess,
+                                           bool* apart) {
   for (std::size_t p = 0; p + lanes::W <= count; p += lanes::W)
-    ellipse_pair_group<Full>(jobs + p, out + p, overlapping ? overlapping + p : nullptr, left + p);
+    ellipse_pair_group<Full, Certified>(jobs + p, out + p, overlapping ? overlapping + p : nullptr,
+                                        left + p, Certified ? excess + p : nullptr,
+                                        Certified ? apart + p : nullptr);
 }
 
 #undef SHEARJAM_LANES_ABS
