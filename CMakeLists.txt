@@ -28,6 +28,11 @@ target_include_directories(shearjam INTERFACE
 target_link_libraries(shearjam INTERFACE Eigen3::Eigen Boost::boost)
 # Bit-for-bit results: no fused multiply-add contraction that would differ between builds.
 target_compile_options(shearjam INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
+# Speed only (no effect on results): every function starts on a 64-byte line, so that where a
+# hot loop falls against the lines depends on its own function alone, not on the size of the
+# code before it. Without it the disc pair loop ran 7 % slower at N = 1e4 after unrelated changes
+# had moved it by 32 bytes (docs/performance.md, session 18).
+target_compile_options(shearjam INTERFACE $<$<CXX_COMPILER_ID:GNU,Clang>:-falign-functions=64>)
 
 # Project-internal warning flags (not exported to users).
 add_library(shearjam_warnings INTERFACE)
