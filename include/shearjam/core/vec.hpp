@@ -27,9 +27,9 @@ inline double nearest_integer(double v) {
 }
 
 /// Unit vector at angle phi from the x axis (counter-clockwise positive): (cos phi, sin phi),
-/// each within 1.2e-16 of the exact value (tests/vec_test.cpp, against libm) and the same bits on
-/// every machine and libm, inline and branch-free for |phi| <= 1e5 (one libm sincos cost a
-/// tenth of an ellipse's particle-step; docs/performance.md, session 18):
+/// each within 1.2e-16 of libm's cos and sin (tests/vec_test.cpp) and the same bits on every
+/// machine and libm, inline and branch-free for |phi| <= 1e5 (one libm sincos per particle was
+/// 8-9 % of an ellipse's particle-step; docs/performance.md, session 18):
 /// - phi = j pi/2 + r, j = nearest integer to phi 2/pi, |r| <= pi/4 (Cody-Waite: pi/2 in three
 ///   parts p1 + p2 + p3, p1 and p2 of 27 bits so that j p1 and j p2 are exact for |j| < 2^26);
 /// - cos r and sin r by the minimax polynomials of Cephes' sin.c (the degree-14 and 13 ones in
