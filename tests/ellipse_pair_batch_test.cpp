@@ -95,6 +95,12 @@ bool same_bits(const ContactGeometry& a, const ContactGeometry& b) {
          same_bits(a.radius_j, b.radius_j);
 }
 
+/// The fields contact_if_overlapping() fills for an overlapping pair, bit for bit.
+bool same_overlap_bits(const ContactGeometry& a, const ContactGeometry& b) {
+  return same_bits(a.signed_distance, b.signed_distance) && same_bits(a.normal, b.normal) &&
+         same_bits(a.contact_point, b.contact_point);
+}
+
 /// Every instruction set this machine runs, restoring the best one afterwards.
 std::vector<LaneIsa> runnable_isas() {
   std::vector<LaneIsa> isas;
@@ -167,10 +173,7 @@ TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEver
       ASSERT_TRUE(same_bits(warm[q], warm_scalar[q])) << "pair " << q << " isa " << int(isa);
       if (!flag[q]) continue;
       ++overlapping;
-      ASSERT_TRUE(same_bits(got[q].signed_distance, expected[q].signed_distance) &&
-                  same_bits(got[q].normal, expected[q].normal) &&
-                  same_bits(got[q].contact_point, expected[q].contact_point))
-          << "pair " << q << " isa " << int(isa);
+      ASSERT_TRUE(same_overlap_bits(got[q], expected[q])) << "pair " << q << " isa " << int(isa);
     }
     EXPECT_GT(overlapping, long(kPairs) / 4);  // both outcomes occur
     EXPECT_LT(overlapping, 3 * long(kPairs) / 4);
@@ -225,10 +228,7 @@ TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBit
       ASSERT_EQ(flag[q], bool(expected_flag[q])) << "pair " << q << " isa " << int(isa);
       if (!flag[q]) continue;
       ++overlapping;
-      ASSERT_TRUE(same_bits(got[q].signed_distance, expected[q].signed_distance) &&
-                  same_bits(got[q].normal, expected[q].normal) &&
-                  same_bits(got[q].contact_point, expected[q].contact_point))
-          << "pair " << q << " isa " << int(isa);
+      ASSERT_TRUE(same_overlap_bits(got[q], expected[q])) << "pair " << q << " isa " << int(isa);
     }
     EXPECT_GT(proved, long(kPairs) / 4) << "isa " << int(isa);  // every outcome occurs
     EXPECT_GT(overlapping, long(kPairs) / 4) << "isa " << int(isa);

@@ -233,6 +233,25 @@ int flipped_images(const std::vector<NeighbourPair>& pairs, const state_type& bu
   return flipped;
 }
 
+/// The field's pair loop set up for a comparison: threads, gathered or branching, the recording
+/// on or off, and its list built at x_build.
+template <class Field>
+void configure_loop(Field& field, int threads, bool gather, bool record,
+                    const state_type& x_build) {
+  field.set_threads(threads, 0);
+  field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
+  field.set_contact_recording(record);
+  field.force_rebuild(x_build);
+}
+/// A recorded contact as raw bits: its pair, b's image, normal and overlap.
+void append_contact_bits(std::vector<std::uint64_t>& to, const NeighbourPair& p, const Pose& pose_b,
+                         const Vec2& n, double overlap) {
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  to.insert(to.end(), {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
+                       bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()),
+                       bits(overlap)});
+}
+
 /// What one evaluation of a disc field gives: the sums in user order, the statistics and the
 /// recorded contacts (pair, image of b, normal, overlap), each as raw bits.
 struct DiscEvaluation {
@@ -249,10 +268,7 @@ DiscEvaluation evaluate_discs(ContactForceField<Disc, Hookean, Unbounded> field,
                               const std::vector<Disc>& shapes, std::size_t c,
                               const state_type& x_build, const state_type& x, int threads,
                               bool gather, bool record = true) {
-  field.set_threads(threads, 0);
-  field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
-  field.set_contact_recording(record);
-  field.force_rebuild(x_build);
+  configure_loop(field, threads, gather, record, x_build);
   EvaluationRecord first, rec;
   field.compute(shapes, x_build, first);
   field.compute(shapes, x, rec);
@@ -269,10 +285,7 @@ DiscEvaluation evaluate_discs(ContactForceField<Disc, Hookean, Unbounded> field,
   if (!record) return e;
   const bool recorded = field.visit_recorded_contacts(
       x, [&](const NeighbourPair& p, const Pose&, const Pose& pose_b, const Vec2& n, double o) {
-        e.contacts.insert(
-            e.contacts.end(),
-            {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
-             bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()), bits(o)});
+        append_contact_bits(e.contacts, p, pose_b, n, o);
         if (static_cast<std::size_t>(p.i) == c && static_cast<std::size_t>(p.j) == c + 1 &&
             x[3 * c + 1] == x[3 * c + 4]) {  // (at the build: disc c + 1 on disc c's image)
           ++e.concentric;
@@ -362,10 +375,7 @@ struct EllipseEvaluation {
 EllipseEvaluation evaluate_ellipses(ContactForceField<Ellipse, Hookean, Unbounded> field,
                                     const std::vector<Ellipse>& shapes, const state_type& x_build,
                                     const state_type& x, int threads, bool gather, bool record) {
-  field.set_threads(threads, 0);
-  field.set_branching_pairs(gather ? 0 : std::size_t{1} << 30);
-  field.set_contact_recording(record);
-  field.force_rebuild(x_build);
+  configure_loop(field, threads, gather, record, x_build);
   EvaluationRecord first, rec;
   field.compute(shapes, x_build, first);  // the warm starts
   field.compute(shapes, x_build, first);  // the certificates they give, cached
@@ -394,10 +404,7 @@ EllipseEvaluation evaluate_ellipses(ContactForceField<Ellipse, Hookean, Unbounde
         const double L = field.boundary().length();
         EXPECT_LE(std::abs(pose_b.centre.x() - pose_a.centre.x()), 0.5 * L)
             << "pair " << p.i << ", " << p.j << ": not the nearest image";
-        e.contacts.insert(
-            e.contacts.end(),
-            {static_cast<std::uint64_t>(p.i), static_cast<std::uint64_t>(p.j),
-             bits(pose_b.centre.x()), bits(pose_b.centre.y()), bits(n.x()), bits(n.y()), bits(o)});
+        append_contact_bits(e.contacts, p, pose_b, n, o);
       });
   EXPECT_TRUE(recorded);
   return e;

@@ -277,9 +277,7 @@ class ContactForceField {
   bool certificate_cached(std::size_t p) const {
     if constexpr (cached_certificates) {
       if (cache_generation_ != neighbours_.generation()) return false;  // restarts first
-      PairStart c;
-      c.slot = neighbours_.slots()[p];
-      return cached_apart(neighbours_.pairs()[p], c);
+      return cached_apart(neighbours_.pairs()[p], neighbours_.slots()[p]);
     } else {
       (void)p;
       return false;
@@ -934,9 +932,7 @@ class ContactForceField {
     const RankedBody& body_b = body_[c.slot.b];
     const Vec2& centre_a = body_a.centre();
     const Vec2& centre_b = body_b.centre();
-    c.shift = neighbours_.shifts_cached()
-                  ? c.slot.shift
-                  : image_shift(boundary_.length(), centre_a.x(), centre_b.x());
+    c.shift = pair_shift(c.slot);
     c.dx = (centre_b.x() - c.shift) - centre_a.x();
     c.dy = centre_b.y() - centre_a.y();
     const double reach = body_a.radius + body_b.radius;
@@ -947,6 +943,20 @@ class ContactForceField {
     return !(c.d2 >= reach * reach);  // not `<`: a NaN distance is not skipped here
   }
 
+  /// The image shift of a listed pair with these ranks (slot): the list's while its shifts hold,
+  /// else taken anew from the ranked centres.
+  [[gnu::always_inline]] double pair_shift(const PairSlot& slot) const {
+    return neighbours_.shifts_cached() ? slot.shift
+                                       : image_shift(boundary_.length(), body_[slot.a].centre().x(),
+                                                     body_[slot.b].centre().x());
+  }
+  /// The next deferred slot (index d, then d + 1), zeroed, for listed pair p where its chunk
+  /// defers it (defer_mask_), else -1.
+  [[gnu::always_inline]] std::int32_t take_deferred_slot(std::size_t p, std::int32_t& d) {
+    if (!defer_mask_[p]) return -1;
+    defer_buffer_[static_cast<std::size_t>(d)] = Deferred{};
+    return d++;
+  }
   /// x-offset of the periodic image of a body at x = xb nearest to one at xa in a box of length L:
   /// the image lies at xb - image_shift(L, xa, xb).
   [[gnu::always_inline]] static double image_shift(double L, double xa, double xb) {
@@ -958,7 +968,7 @@ class ContactForceField {
   }
   /// Ranked body b with its centre's x set to image_x (the x of its image, x_b - shift).
   [[gnu::always_inline]] Pose image_pose_at(std::int32_t b, double image_x) const {
-    const auto& image_b = body_[b].pose();
+    const auto& image_b = body_[b].pose();  // a reference, or a disc's centre-only pose
     Pose pose_b;
     pose_b.centre = Vec2{image_x, image_b.centre.y()};
     pose_b.theta = image_b.theta;
@@ -967,56 +977,47 @@ class ContactForceField {
   }
   /// Ranked body b shifted by -shift in x.
   [[gnu::always_inline]] Pose image_pose(std::int32_t b, double shift) const {
-    const auto& image_b = body_[b].pose();  // a reference, or a disc's centre-only pose
-    Pose pose_b;
-    pose_b.centre = Vec2{image_b.centre.x() - shift, image_b.centre.y()};
-    pose_b.theta = image_b.theta;
-    pose_b.axis = image_b.axis;
-    return pose_b;
+    return image_pose_at(b, body_[b].centre().x() - shift);
   }
 
   /// True when the separation certificate proves pair p apart along its last normal (exact;
   /// geometry/separation_certificate.hpp), for the pairs that need the common-normal solver:
   /// first by the certificate cached in the pair's warm start (cached_apart), else by the
-  /// certificate itself, whose verdict is then cached (cache_certificate).
-  /// Unbranched: without a branch on the warm start's validity (the same verdict), and the
-  /// verdict cached whatever it is.
-  template <bool Unbranched = false>
-  [[gnu::always_inline]] bool certified_apart(NeighbourPair& pair, const PairStart& c,
+  /// certificate itself, whose verdict is then cached (cache_certificate). slot: its bodies.
+  [[gnu::always_inline]] bool certified_apart(NeighbourPair& pair, const PairSlot& slot,
                                               const Pose& pose_b) {
     if constexpr (cached_certificates) {
-      if (!Unbranched && cached_apart(pair, c)) return true;
-      const RankedBody& a = body_[c.slot.a];
+      if (cached_apart(pair, slot)) return true;
+      const RankedBody& a = body_[slot.a];
       auto excess = [&](const auto& shape_b) {
         return separation::excess(a.shape(), a.pose(), shape_b, pose_b, pair.warm);
       };
       const double e =
-          c.slot.b >= n_ ? excess(wall_shapes_[c.slot.b - n_]) : excess(body_[c.slot.b].shape());
+          slot.b >= n_ ? excess(wall_shapes_[slot.b - n_]) : excess(body_[slot.b].shape());
       const bool apart = pair.warm.valid & (e > 0.0);  // certified_apart_unbranched's verdict
-      if (Unbranched || apart) cache_certificate(pair, c, apart, e);
+      if (apart) cache_certificate(pair, slot, e);
       return apart;
     } else {
       return false;
     }
   }
-  /// Whether pair c's cached certificate still holds at its bodies' odometers (only while the
-  /// list's image shifts are fixed: the certificate is about one image of b).
-  [[gnu::always_inline]] bool cached_apart(const NeighbourPair& pair, const PairStart& c) const {
+  /// Whether the pair's cached certificate still holds at the odometers of its bodies (slot)
+  /// (only while the list's image shifts are fixed: the certificate is about one image of b).
+  [[gnu::always_inline]] bool cached_apart(const NeighbourPair& pair, const PairSlot& slot) const {
     if constexpr (cached_certificates) {
       return certificate_cache_ && neighbours_.shifts_cached() &&
-             separation::still_apart(pair.warm, odometer_[c.slot.a] + odometer_[c.slot.b]);
+             separation::still_apart(pair.warm, odometer_[slot.a] + odometer_[slot.b]);
     } else {
       return false;
     }
   }
-  /// Caches the certificate's verdict on pair c (excess e; nothing when not apart).
-  [[gnu::always_inline]] void cache_certificate(NeighbourPair& pair, const PairStart& c, bool apart,
+  /// Caches the certificate of a pair it proved apart with excess e > 0 (slot: its bodies): the
+  /// odometer sum up to which it holds.
+  [[gnu::always_inline]] void cache_certificate(NeighbourPair& pair, const PairSlot& slot,
                                                 double e) {
     if constexpr (cached_certificates) {
-      const float until =
-          separation::apart_deadline(odometer_[c.slot.a] + odometer_[c.slot.b], e,
-                                     body_[c.slot.a].radius + body_[c.slot.b].radius);
-      pair.warm.apart_until = apart ? until : WarmStart::nothing_cached;
+      pair.warm.apart_until = separation::apart_deadline(
+          odometer_[slot.a] + odometer_[slot.b], e, body_[slot.a].radius + body_[slot.b].radius);
     }
   }
 
@@ -1082,7 +1083,7 @@ class ContactForceField {
   [[gnu::always_inline]] void general_pair(BlockStats& s, const PairStart& c) {
     const Pose pose_b = image_pose(c);
     NeighbourPair& pair = neighbours_.pairs()[c.pair];
-    if (certified_apart(pair, c, pose_b)) return;
+    if (certified_apart(pair, c.slot, pose_b)) return;
     const RankedBody& a = body_[c.slot.a];
     ContactGeometry g;
     if (!(c.slot.b >= n_ ? contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[c.slot.b - n_],
@@ -1244,10 +1245,7 @@ class ContactForceField {
         c.slot = slots[c.pair];
         c.mask = mask;
         c.out = out;
-        c.shift =
-            neighbours_.shifts_cached()
-                ? c.slot.shift
-                : image_shift(boundary_.length(), body_[k.a].centre().x(), body_[k.b].centre().x());
+        c.shift = pair_shift(c.slot);
         c.dx = k.dx;
         c.dy = k.dy;
         c.d2 = d2;
@@ -1290,13 +1288,7 @@ class ContactForceField {
       DiscCandidate& c = out[n];  // field by field: no deferred slot stored when not Deferring
       std::memcpy(&c.a, &ab, sizeof ab);  // a, b
       if constexpr (Deferring || Recording) c.pair = static_cast<std::uint32_t>(p);
-      if constexpr (Deferring) {
-        c.deferred = -1;
-        if (defer_mask_[p]) {
-          c.deferred = d++;
-          defer_buffer_[static_cast<std::size_t>(c.deferred)] = Deferred{};
-        }
-      }
+      if constexpr (Deferring) c.deferred = take_deferred_slot(p, d);
       c.dx = dx;
       c.dy = dy;
       n += !(dx * dx + dy * dy >= reach * reach);  // not `<`: a NaN distance is kept
@@ -1361,9 +1353,8 @@ class ContactForceField {
         b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[k.b - n_], pose_b, &pair.warm};
         k.result = static_cast<std::int32_t>(nj++);
       } else {
-        PairStart c;  // what the certificate reads of it
-        c.slot = PairSlot{k.a, k.b, 0.0};
-        if (certified_apart(pair, c, pose_b)) return;  // few, a predictable branch on the wall
+        // few, a predictable branch on the wall
+        if (certified_apart(pair, PairSlot{k.a, k.b, 0.0}, pose_b)) return;
         b.scalar_overlapping[ns] = contact_if_overlapping(
             a.shape(), a.pose(), wall_shapes_[k.b - n_], pose_b, &pair.warm, b.scalar_geometry[ns]);
         k.result = -1 - static_cast<std::int32_t>(ns++);
@@ -1373,7 +1364,7 @@ class ContactForceField {
     if (!gather) {
       for (std::size_t p = p0; p < p1; ++p) {
         PairStart c;
-        if (!pair_in_reach<Deferring>(p, d, c) || cached_apart(pairs[p], c)) continue;
+        if (!pair_in_reach<Deferring>(p, d, c) || cached_apart(pairs[p], c.slot)) continue;
         const Pose pose_b = image_pose(c);
         const std::int32_t deferred =
             Deferring && c.out ? static_cast<std::int32_t>(c.out - defer_buffer_.data()) : -1;
@@ -1400,9 +1391,7 @@ class ContactForceField {
       const EllipseCandidate& k = cand[q];
       const std::size_t r = static_cast<std::size_t>(k.result >= 0 ? k.result : -1 - k.result);
       if (k.result >= 0 && b.apart[r]) {  // proved apart: its certificate cached, nothing solved
-        PairStart c;
-        c.slot = PairSlot{k.a, k.b, 0.0};
-        cache_certificate(pairs[k.pair], c, true, b.excess[r]);
+        cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0}, b.excess[r]);
         continue;
       }
       const bool overlapping = k.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
@@ -1413,11 +1402,7 @@ class ContactForceField {
       const bool deferred = Deferring && k.deferred >= 0;
       c.mask = deferred ? defer_mask_[k.pair] : 0;
       c.out = deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
-      if constexpr (Recording)
-        c.shift =
-            neighbours_.shifts_cached()
-                ? c.slot.shift
-                : image_shift(boundary_.length(), body_[k.a].centre().x(), body_[k.b].centre().x());
+      if constexpr (Recording) c.shift = pair_shift(c.slot);
       add_geometry<Recording>(s, c, Vec2{k.image_x, body_[k.b].centre().y()},
                               k.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
     }
@@ -1453,13 +1438,7 @@ class ContactForceField {
       c.a = a;
       c.b = b;
       c.pair = static_cast<std::uint32_t>(p);
-      if constexpr (Deferring) {
-        c.deferred = -1;
-        if (defer_mask_[p]) {
-          c.deferred = d++;
-          defer_buffer_[static_cast<std::size_t>(c.deferred)] = Deferred{};
-        }
-      }
+      if constexpr (Deferring) c.deferred = take_deferred_slot(p, d);
       c.image_x = image_x;
       bool keep = !(dx * dx + dy * dy >= reach * reach);  // not `<`: a NaN distance is kept
       if constexpr (Cached)
