@@ -1,6 +1,7 @@
 // The ellipse-ellipse one-evaluation warm path (CommonNormal<EllipseModel, EllipseModel>::try_warm,
 // accept, polish, certified, then finish) on lanes::W pairs at once, in SIMD lanes; optionally
-// preceded by the separation certificate along the warm-start normal (separation_certificate.hpp).
+// with the separation certificate along the warm-start normal (separation_certificate.hpp), made
+// from the first stage's values.
 //
 // Included once per instruction set by geometry/ellipse_pair_batch.hpp: for the baseline (each
 // 4-lane operation becomes two SSE2 operations), and under `#pragma GCC target("avx2")` (4 lanes,
@@ -72,29 +73,7 @@ template <bool Full, bool Certified, class Job>
           hbj = 0.5 * wid_j;
   const V rx = cjx - cix, ry = cjy - ciy;
 
-  // ---- Certified: separation::excess with separation::support of each ellipse, 0.5 sqrt(a a c c
-  // + b b s s) (c = n.e, s = e x n; -n for body j), in the scalar order
-  M proven_apart{};
-  if constexpr (Certified) {
-    const V ci = wnx * eix + wny * eiy, si_ = eix * wny - eiy * wnx;
-    const V mx = -wnx, my = -wny;
-    const V cj = mx * ejx + my * ejy, sj_ = ejx * my - ejy * mx;
-    V hi, hj;
-    lanes::sqrt_into(len_i * len_i * ci * ci + wid_i * wid_i * si_ * si_, hi);
-    lanes::sqrt_into(len_j * len_j * cj * cj + wid_j * wid_j * sj_ * sj_, hj);
-    hi = 0.5 * hi;
-    hj = 0.5 * hj;
-    const V e = ((wnx * rx + wny * ry) - hi - hj) - separation::margin * (hi + hj);
-    proven_apart = valid & (e > 0.0);
-    for (int k = 0; k < W; ++k) {
-      excess[k] = e[k];
-      apart[k] = proven_apart[k] != 0;
-    }
-  }
-
-  // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
   V nx = wnx, ny = wny;
-  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15) & ~proven_apart;
 
   // ---- one stage of try_warm at the normal (mx, my): EllipseModel::eval for both bodies, f and
   // its derivatives, the series-reversion step d, and accept() with EllipseModel::bound4
@@ -181,6 +160,27 @@ template <bool Full, bool Certified, class Job>
   };
 
   Stage st = stage(nx, ny);
+
+  // ---- Certified: separation::excess along the warm-start normal, f(n) - margin (h_i + h_j),
+  // from the first stage's f and support values h. The certificate's own support function is
+  // 0.5 sqrt(a a c c + b b s s) and the stage's sqrt(A c c + B s s) with A = 0.25 a a, B = 0.25 b
+  // b: the factors 0.25 and 0.5 are powers of two, so each product is 0.25 times the certificate's
+  // to the bit and the square roots agree to the bit (while a a and b b are normal numbers, i.e.
+  // axes above 1e-150; c c + s s = 1, so the larger term is never tiny); body j's c and s are the
+  // certificate's negated, with the same squares. f = (n.r - h_i) - h_j is the certificate's first
+  // term, operation for operation.
+  M proven_apart{};
+  if constexpr (Certified) {
+    const V e = st.f - separation::margin * (st.si.h + st.sj.h);
+    proven_apart = valid & (e > 0.0);
+    for (int k = 0; k < W; ++k) {
+      excess[k] = e[k];
+      apart[k] = proven_apart[k] != 0;
+    }
+  }
+
+  // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
+  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15) & ~proven_apart;
   // the second stage where the first step was not proven but is below 1e-2 and f concave
   const M second = ok & st.concave & ~st.accepted & (SHEARJAM_LANES_ABS(st.d) < max_d);
   ok &= st.accepted;
