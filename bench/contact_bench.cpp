@@ -205,9 +205,9 @@ void bm_contact(benchmark::State& state, bool warm_started, std::uint64_t seed) 
 /// part is what a host does per step, building the pairs' jobs and the batch call (same results
 /// as the scalar calls, bit for bit: tests/ellipse_pair_batch_test.cpp).
 void bm_ellipse_batch(benchmark::State& state, detail::LaneIsa isa, std::uint64_t seed) {
-  const detail::LaneIsa saved = detail::ellipse_batch_isa();
-  if (detail::ellipse_batch_isa(isa) != isa) {
-    detail::ellipse_batch_isa(saved);
+  const detail::LaneIsa saved = detail::lane_isa();
+  if (detail::lane_isa(isa) != isa) {
+    detail::lane_isa(saved);
     state.SkipWithError("instruction set not available on this CPU");
     return;
   }
@@ -232,7 +232,7 @@ void bm_ellipse_batch(benchmark::State& state, detail::LaneIsa isa, std::uint64_
     contact_ns += ns_between(t1, t2);
     state.SetIterationTime(1e-9 * ns_between(t1, t2));
   }
-  detail::ellipse_batch_isa(saved);
+  detail::lane_isa(saved);
   const double calls =
       double(std::max<benchmark::IterationCount>(state.iterations(), 1)) * kPoolSize;
   state.counters["per_pair_ns"] = contact_ns / calls;

@@ -104,14 +104,14 @@ bool same_overlap_bits(const ContactGeometry& a, const ContactGeometry& b) {
 /// Every instruction set this machine runs, restoring the best one afterwards.
 std::vector<LaneIsa> runnable_isas() {
   std::vector<LaneIsa> isas;
-  const LaneIsa best = detail::ellipse_batch_isa();
+  const LaneIsa best = detail::lane_isa();
   for (LaneIsa isa : {LaneIsa::scalar, LaneIsa::sse2, LaneIsa::avx2, LaneIsa::avx512})
     if (static_cast<int>(isa) <= static_cast<int>(best)) isas.push_back(isa);
   return isas;
 }
 struct IsaGuard {
-  LaneIsa saved = detail::ellipse_batch_isa();
-  ~IsaGuard() { detail::ellipse_batch_isa(saved); }
+  LaneIsa saved = detail::lane_isa();
+  ~IsaGuard() { detail::lane_isa(saved); }
 };
 
 constexpr std::size_t kPairs = 3000;
@@ -125,7 +125,7 @@ TEST(EllipsePairBatch, ContactBatchEqualsContactPairByPairBitForBitOnEveryInstru
     expected[p] = contact(set.si[p], set.pi[p], set.sj[p], set.pj[p], &warm_scalar[p]);
   IsaGuard guard;
   for (LaneIsa isa : runnable_isas()) {
-    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    ASSERT_EQ(detail::lane_isa(isa), isa);
     std::vector<WarmStart> warm = warm0;
     std::vector<ContactGeometry> got(kPairs);
     // uneven batch lengths, so that every remainder of a group of four occurs
@@ -156,7 +156,7 @@ TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEver
                                               &warm_scalar[p], expected[p]);
   IsaGuard guard;
   for (LaneIsa isa : runnable_isas()) {
-    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    ASSERT_EQ(detail::lane_isa(isa), isa);
     std::vector<WarmStart> warm = warm0;
     std::vector<ContactGeometry> got(kPairs);
     std::unique_ptr<bool[]> flag(new bool[kPairs]);
@@ -201,7 +201,7 @@ TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBit
   }
   IsaGuard guard;
   for (LaneIsa isa : runnable_isas()) {
-    ASSERT_EQ(detail::ellipse_batch_isa(isa), isa);
+    ASSERT_EQ(detail::lane_isa(isa), isa);
     std::vector<WarmStart> warm = warm0;
     std::vector<ContactGeometry> got(kPairs);
     std::unique_ptr<bool[]> flag(new bool[kPairs]), apart(new bool[kPairs]);
@@ -250,7 +250,7 @@ TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToThe
   IsaGuard guard;
   for (LaneIsa isa : runnable_isas()) {
     if (isa == LaneIsa::scalar) continue;
-    detail::ellipse_batch_isa(isa);
+    detail::lane_isa(isa);
     warm = warm0;
     ASSERT_EQ(
         detail::ellipse_pair_groups<true>(jobs.data(), 1024, out.data(), flag.get(), left.data()),

@@ -287,6 +287,76 @@ TEST(MaxSquaredDisplacement, IsTheLargestTermOfEveryRangeBitForBitSkippingNaN) {
   EXPECT_EQ(max_squared_displacement(x.data(), rx.data(), ry.data(), 0.0, 0, 4), 0.0);
 }
 
+TEST(NeighbourList, SupportDisplacementInLanesIsTheScalarMaximumOnEveryInstructionSet) {
+  // max_support_displacement (|d_i| + R_i |dtheta_i|, the test of the support-filtered lists) on
+  // every instruction set the CPU has: the maximum of the terms, to the bit, NaN terms skipped,
+  // for every offset and length around the lanes' widths.
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-3.0, 3.0), size(0.2, 1.5);
+  const std::int32_t n = 1000;
+  std::vector<double> x(3 * static_cast<std::size_t>(n)), rx(n), ry(n), rt(n), radius(n);
+  for (auto& v : x) v = u(rng);
+  for (std::int32_t i = 0; i < n; ++i) {
+    rx[i] = x[3 * i] + 0.1 * u(rng);
+    ry[i] = x[3 * i + 1] + 0.1 * u(rng);
+    rt[i] = x[3 * i + 2] + 0.1 * u(rng);
+    radius[i] = size(rng);
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto oracle = [&](double g, std::int32_t b, std::int32_t e) {
+    std::vector<double> terms;
+    for (std::int32_t i = b; i < e; ++i) {
+      const double dx = x[3 * i] - rx[i] - g * ry[i], dy = x[3 * i + 1] - ry[i];
+      const double t = std::sqrt(dx * dx + dy * dy) + radius[i] * std::abs(x[3 * i + 2] - rt[i]);
+      if (!std::isnan(t)) terms.push_back(t);
+    }
+    return terms.empty() ? 0.0 : *std::max_element(terms.begin(), terms.end());
+  };
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  const detail::LaneIsa saved = detail::lane_isa();
+  int isas = 0;
+  auto check = [&](const char* what) {
+    for (double g : {0.0, 0.037}) {
+      for (std::int32_t b = 0; b < 9; ++b)
+        for (std::int32_t len = 0; len <= 19; ++len)
+          ASSERT_EQ(bits(max_support_displacement(x.data(), rx.data(), ry.data(), rt.data(),
+                                                  radius.data(), g, b, b + len)),
+                    bits(oracle(g, b, b + len)))
+              << what << ": strain " << g << ", range [" << b << ", " << b + len << ")";
+      ASSERT_EQ(bits(max_support_displacement(x.data(), rx.data(), ry.data(), rt.data(),
+                                              radius.data(), g, 3, n - 2)),
+                bits(oracle(g, 3, n - 2)))
+          << what << ": strain " << g;
+    }
+  };
+  for (detail::LaneIsa isa : {detail::LaneIsa::scalar, detail::LaneIsa::sse2, detail::LaneIsa::avx2,
+                              detail::LaneIsa::avx512}) {
+    if (detail::lane_isa(isa) != isa) continue;  // not on this CPU
+    ++isas;
+    check("finite");
+    for (std::int32_t k : {0, 5, 6, 12, 507, n - 1}) {  // the largest term in each lane position
+      const double keep = x[3 * k + 2];
+      x[3 * k + 2] += 50.0;
+      check("one large turn");
+      x[3 * k + 2] = keep;
+    }
+    const std::vector<double> x0 = x;
+    x[3 * 2] = nan;        // an x
+    x[3 * 7 + 1] = nan;    // a y
+    x[3 * 9 + 2] = nan;    // an angle
+    rt[400] = nan;         // a reference angle
+    x[3 * (n - 1)] = nan;  // the scalar tail
+    check("NaN terms");
+    // the largest term before a NaN term in its lane (particle 1, then 9 in the lanes of 4 and 8)
+    x[3 * 1 + 2] += 50.0;
+    check("NaN terms after the largest");
+    x = x0;
+    rt[400] = rt[401];
+  }
+  detail::lane_isa(saved);
+  EXPECT_GE(isas, 2);
+}
+
 TEST(NeighbourList, TheListIsTheSameForAnyNumberOfChunksAndRunner) {
   // The partner search split into chunks (run serially or on threads) gives the serial list:
   // the same pairs, slots and carried-over warm starts, in the same order, bit for bit.

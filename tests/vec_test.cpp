@@ -1,12 +1,16 @@
 // The inline unit vector of an angle (core/vec.hpp, unit): against libm's cos and sin, which are
-// within an ulp of the exact values, and by the exact symmetries of cos and sin.
+// within an ulp of the exact values, and by the exact symmetries of cos and sin; the batched form
+// (core/unit_batch.hpp) against unit() itself, to the bit, on every instruction set.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <shearjam/core/unit_batch.hpp>
 #include <shearjam/core/vec.hpp>
+#include <vector>
 
 namespace shearjam {
 namespace {
@@ -60,6 +64,48 @@ TEST(UnitVector, IsAUnitVectorWithExactValuesWhereTheyAreExact) {
   EXPECT_NEAR(unit(pi / 2.0).x(), 6.123233995736766e-17, 1e-31);
   EXPECT_TRUE(std::isnan(unit(std::nan("")).x()));
   EXPECT_TRUE(std::isnan(unit(INFINITY).y()));
+}
+
+TEST(UnitBatch, IsUnitToTheBitOnEveryInstructionSet) {
+  // Angles in every quadrant and at its edges (the multiples of pi/4 and their neighbours, where
+  // j and the quadrant change), signed zeros, the end of the inline range (1e5) and beyond it
+  // (libm), inf and NaN; batches of every length up to 37 at every offset, so the vector loops'
+  // remainders and unaligned starts are run.
+  std::mt19937_64 rng(6);
+  std::vector<double> phi;
+  for (const double range : {0.8, 4.0, 100.0, 1e5, 3e5}) {
+    std::uniform_real_distribution<double> angle(-range, range);
+    for (int k = 0; k < 4000; ++k) phi.push_back(angle(rng));
+  }
+  for (int m = -400; m <= 400; ++m) {
+    const double edge = m * (pi / 4.0);
+    phi.insert(phi.end(), {edge, std::nextafter(edge, -INFINITY), std::nextafter(edge, INFINITY)});
+  }
+  phi.insert(phi.end(), {0.0, -0.0, 1e5, -1e5, std::nextafter(1e5, INFINITY), INFINITY, -INFINITY,
+                         std::nan("")});
+  std::shuffle(phi.begin(), phi.end(), rng);
+  auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
+  const detail::LaneIsa saved = detail::lane_isa();
+  int isas = 0;
+  for (detail::LaneIsa isa : {detail::LaneIsa::scalar, detail::LaneIsa::sse2, detail::LaneIsa::avx2,
+                              detail::LaneIsa::avx512}) {
+    if (detail::lane_isa(isa) != isa) continue;  // not on this CPU
+    ++isas;
+    std::vector<double> c(phi.size(), 7.0), s(phi.size(), 7.0);
+    std::size_t p = 0;
+    for (std::size_t len = 0; p < phi.size(); len = (len + 5) % 38) {
+      const std::size_t n = std::min(len, phi.size() - p);
+      unit_batch(phi.data() + p, n, c.data() + p, s.data() + p);
+      p += n;
+    }
+    for (std::size_t k = 0; k < phi.size(); ++k) {
+      const Vec2 e = unit(phi[k]);
+      ASSERT_EQ(bits(c[k]), bits(e.x())) << "phi = " << phi[k] << " isa " << int(isa);
+      ASSERT_EQ(bits(s[k]), bits(e.y())) << "phi = " << phi[k] << " isa " << int(isa);
+    }
+  }
+  detail::lane_isa(saved);
+  EXPECT_GE(isas, 2);  // the scalar loop and at least the x86-64 baseline's
 }
 
 }  // namespace

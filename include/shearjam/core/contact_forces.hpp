@@ -48,6 +48,7 @@
 #include <shearjam/core/max_displacement.hpp>
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
+#include <shearjam/core/unit_batch.hpp>
 #include <shearjam/geometry/contact.hpp>
 #include <shearjam/geometry/ellipse_pair_batch.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
@@ -236,6 +237,11 @@ class ContactForceField {
     contact_count_.resize(n_);
     body_.resize(bodies);
     if constexpr (cached_certificates) odometer_.resize(bodies);
+    if constexpr (Shape::has_orientation) {
+      ranked_theta_.resize(n_);
+      ranked_axis_x_.resize(n_);
+      ranked_axis_y_.resize(n_);
+    }
     sum_.resize(n_);
     reach_max_ =
         2.0 * (radius_.empty() ? 0.0 : *std::max_element(radius_.begin(), radius_.end())) + margin_;
@@ -410,9 +416,9 @@ class ContactForceField {
     if constexpr (support_filtered) {
       const auto& rt = neighbours_.reference_angles();
       if (rt.size() != static_cast<std::size_t>(n_)) return infinity;
-      const double u = parallel_max(n_, [&](std::int32_t i) {
-        const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
-        return sqrt_nonnegative(dx * dx + dy * dy) + radius_[i] * std::abs(x[3 * i + 2] - rt[i]);
+      const double u = parallel_range_max(n_, [&](std::int32_t b, std::int32_t e) {
+        return max_support_displacement(x.data(), rx.data(), ry.data(), rt.data(), radius_.data(),
+                                        dgamma, b, e);
       });
       return std::max(u, std::sqrt(walls2));
     } else {
@@ -646,9 +652,10 @@ class ContactForceField {
     auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
     return neighbours_.memory_bytes() + bytes(radius_) + bytes(body_x_) + bytes(body_y_) +
            bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
-           bytes(odometer_) + bytes(shapes_) + bytes(sum_) + bytes(block_stats_) +
-           bytes(first_chunk_) + bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) +
-           bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
+           bytes(odometer_) + bytes(ranked_theta_) + bytes(ranked_axis_x_) + bytes(ranked_axis_y_) +
+           bytes(shapes_) + bytes(sum_) + bytes(block_stats_) + bytes(first_chunk_) +
+           bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) + bytes(wall_base_) +
+           bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
            recorded_contacts_bytes() + batch_scratch_.size() * BatchScratch::bytes() +
            reach_scratch_.size() * block_pairs * sizeof(PairStart) +
            disc_scratch_.size() * block_pairs * sizeof(DiscCandidate);
@@ -870,8 +877,9 @@ class ContactForceField {
   }
 
   /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
-  /// pose and radius), zeroed ranked sums. Returns 0 when their coordinates are finite, NaN
-  /// otherwise (the sum of every coordinate times 0).
+  /// pose and radius), zeroed ranked sums; the axes of oriented shapes by one unit_batch call.
+  /// Returns 0 when their coordinates are finite, NaN otherwise (the sum of every coordinate times
+  /// 0).
   double load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
                     std::int32_t a1, bool walls) {
     const bool identity = neighbours_.order().empty();
@@ -882,6 +890,14 @@ class ContactForceField {
     RankedBody* const bodies = body_.data();
     RankedSum* const sums = sum_.data();
     double finite = 0.0;
+    if constexpr (Shape::has_orientation) {
+      // unit(theta) of the range's particles in one batch (SIMD lanes), by rank
+      double* const theta = ranked_theta_.data();
+      for (std::int32_t a = a0; a < a1; ++a)
+        theta[a] = state[3 * static_cast<std::size_t>(identity ? a : order[a]) + 2];
+      unit_batch(theta + a0, static_cast<std::size_t>(a1 - a0), ranked_axis_x_.data() + a0,
+                 ranked_axis_y_.data() + a0);
+    }
     for (std::int32_t a = a0; a < a1; ++a) {
       const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
       RankedBody& body = bodies[a];
@@ -892,7 +908,12 @@ class ContactForceField {
         advance_odometer(a, xi - last.centre.x(), yi - last.centre.y(),
                          Shape::has_orientation ? ti - last.theta : 0.0, radius[i]);
       }
-      body.set_pose(make_pose(xi, yi, ti));
+      if constexpr (Shape::has_orientation) {
+        body.set_pose(
+            Pose::with_axis(Vec2{xi, yi}, ti, Vec2{ranked_axis_x_[a], ranked_axis_y_[a]}));
+      } else {
+        body.set_pose(make_pose(xi, yi, ti));
+      }
       body.radius = radius[i];
       body.set_shape(shapes[i]);
       sums[a] = RankedSum{};
@@ -1547,6 +1568,9 @@ class ContactForceField {
   long cache_generation_ = -1;
   bool odometers_fresh_ = true;  // restarted since the last loading of the poses
   bool certificate_cache_ = true;
+  // Ranked: the orientations of the flowing particles and their unit(theta), computed in one
+  // unit_batch call per loading of the poses (Shape::has_orientation only).
+  std::vector<double> ranked_theta_, ranked_axis_x_, ranked_axis_y_;
   std::vector<RankedSum> sum_;
   std::vector<Pose> wall_base_;
   // Poses by body in the user's order, for visit_pairs and the support filter of a rebuild

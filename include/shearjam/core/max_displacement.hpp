@@ -9,10 +9,18 @@
 // the same operations in the same order, a max is exact whatever the grouping, and a NaN term is
 // skipped in either (std::max(m, v) keeps m; maxpd(v, m) returns m when either is NaN), so it
 // asks for no rebuild and the next evaluation's state check reports it.
+//
+// Oriented shapes whose pairs the list filters by their support functions add each particle's
+// turn times its bounding radius R, max_i |d_i| + R_i |theta_i - rt_i| (max_support_displacement),
+// in lanes of the instruction set in force (core/lane_isa.hpp): again the scalar loop's result to
+// the bit, by the same argument.
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <shearjam/core/lane_isa.hpp>
+#include <shearjam/core/vec.hpp>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -63,6 +71,56 @@ inline double max_squared_displacement(const double* x, const double* rx, const 
 #else
   return max_squared_displacement_scalar(x, rx, ry, dgamma, b, e);
 #endif
+}
+
+/// The scalar form of the support-filtered test: max over i in [b, e) of
+/// |x_i - rx_i - dgamma ry_i, y_i - ry_i| + R_i |theta_i - rt_i| (0 for an empty range).
+inline double max_support_displacement_scalar(const double* x, const double* rx, const double* ry,
+                                              const double* rt, const double* radius, double dgamma,
+                                              std::int32_t b, std::int32_t e) {
+  double m = 0.0;
+  for (std::int32_t i = b; i < e; ++i) {
+    const double dx = x[3 * i] - rx[i] - dgamma * ry[i], dy = x[3 * i + 1] - ry[i];
+    m = std::max(m,
+                 sqrt_nonnegative(dx * dx + dy * dy) + radius[i] * std::abs(x[3 * i + 2] - rt[i]));
+  }
+  return m;
+}
+
+namespace detail {
+// The groups of lanes, once per instruction set (core/lane_isa.hpp).
+#define SHEARJAM_LANES_KERNEL <shearjam/core/detail/support_displacement_lanes.ipp>
+#include <shearjam/core/detail/each_lane_isa.ipp>
+}  // namespace detail
+
+/// max over i in [b, e) of |displacement of i less the affine field| + R_i |theta_i - rt_i|
+/// (0 for an empty range): max_support_displacement_scalar's value to the bit.
+inline double max_support_displacement(const double* x, const double* rx, const double* ry,
+                                       const double* rt, const double* radius, double dgamma,
+                                       std::int32_t b, std::int32_t e) {
+  std::int32_t end = b;  // the particles [b, end) done in lanes
+  double m = 0.0;
+  switch (detail::lane_isa()) {
+#if defined(SHEARJAM_LANES_TARGETS)
+    case detail::LaneIsa::avx512:
+      m = detail::lanes_avx512::max_support_displacement_groups(x, rx, ry, rt, radius, dgamma, b, e,
+                                                                end);
+      break;
+    case detail::LaneIsa::avx2:
+      m = detail::lanes_avx2::max_support_displacement_groups(x, rx, ry, rt, radius, dgamma, b, e,
+                                                              end);
+      break;
+#endif
+#if defined(SHEARJAM_LANES)
+    case detail::LaneIsa::sse2:
+      m = detail::lanes_sse2::max_support_displacement_groups(x, rx, ry, rt, radius, dgamma, b, e,
+                                                              end);
+      break;
+#endif
+    default:
+      break;
+  }
+  return std::max(m, max_support_displacement_scalar(x, rx, ry, rt, radius, dgamma, end, e));
 }
 
 }  // namespace shearjam

@@ -2,7 +2,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numbers>
 
@@ -36,11 +38,22 @@ inline double nearest_integer(double v) {
 ///   r), 1 - r^2/2 with its rounding error added back (as fdlibm's __kernel_cos);
 /// - the quadrant j mod 4 swaps and negates them.
 /// Larger |phi| (and inf, NaN) go to std::cos and std::sin.
-inline Vec2 unit(double phi) {
-  if (!(std::abs(phi) <= 1e5)) return {std::cos(phi), std::sin(phi)};
+inline Vec2 unit(double phi);
+
+namespace detail {
+/// unit(phi) for |phi| <= 1e5 (|phi 2/pi| < 2^52), into (c, s), without a branch: its selects
+/// become blends, so that a loop of it vectorises (core/unit_batch.hpp). nearest_integer's sum
+/// t = |v| + 2^52 holds |j| in the low bits of its significand, so j mod 4 is read from there:
+/// |j| & 3, or (-|j|) & 3 in two's complement where v < 0.
+[[gnu::always_inline]] inline void unit_in_range(double phi, double& c, double& s) {
   constexpr double two_over_pi = 0.63661977236758134308;
   constexpr double p1 = 0x1.921fb54p+0, p2 = 0x1.10b461p-30, p3 = 0x1.a62633145c06ep-58;
-  const double j = nearest_integer(phi * two_over_pi);
+  constexpr double two52 = 4503599627370496.0;  // 2^52
+  const double v = phi * two_over_pi;
+  const double t = std::abs(v) + two52;
+  const double j = std::copysign(t - two52, v);  // nearest_integer(v)
+  const std::uint64_t negative = std::bit_cast<std::uint64_t>(v) >> 63;
+  const std::uint64_t q = ((std::bit_cast<std::uint64_t>(t) ^ (0 - negative)) + negative) & 3;
   const double r = ((phi - j * p1) - j * p2) - j * p3;
   const double z = r * r;
   const double ps = ((((1.58962301576546568060e-10 * z - 2.50507477628578072866e-8) * z +
@@ -62,9 +75,17 @@ inline Vec2 unit(double phi) {
   const double sin_r = r + r * (z * ps);
   const double hz = 0.5 * z, w = 1.0 - hz;
   const double cos_r = w + (((1.0 - w) - hz) + (z * z) * pc);
-  const long q = static_cast<long>(j) & 3;  // two's complement: j mod 4 also for j < 0
-  const double c = (q & 1) ? sin_r : cos_r, s = (q & 1) ? cos_r : sin_r;
-  return {(q == 1 || q == 2) ? -c : c, (q & 2) ? -s : s};
+  const double cq = (q & 1) ? sin_r : cos_r, sq = (q & 1) ? cos_r : sin_r;
+  c = (q == 1 || q == 2) ? -cq : cq;
+  s = (q & 2) ? -sq : sq;
+}
+}  // namespace detail
+
+inline Vec2 unit(double phi) {
+  if (!(std::abs(phi) <= 1e5)) return {std::cos(phi), std::sin(phi)};
+  double c, s;
+  detail::unit_in_range(phi, c, s);
+  return {c, s};
 }
 
 /// The vector rotated by +90 degrees: (-y, x).
@@ -98,6 +119,15 @@ struct Pose {
   void set_theta(double theta_) {
     theta = theta_;
     axis = unit(theta_);
+  }
+  /// The pose at angle theta whose axis unit(theta) was computed elsewhere (unit_batch): the
+  /// caller vouches that axis is unit(theta) to the bit.
+  static Pose with_axis(const Vec2& centre, double theta, const Vec2& axis) {
+    Pose p;
+    p.centre = centre;
+    p.theta = theta;
+    p.axis = axis;
+    return p;
   }
 };
 

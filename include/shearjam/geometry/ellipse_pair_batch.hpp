@@ -5,30 +5,21 @@
 // every instruction set: the lanes repeat the scalar operations in the scalar order
 // (detail/ellipse_pair_lanes.ipp), and a lane that would leave the fast path (no warm start, a
 // step the a-posteriori bound does not prove, an uncertified optimum, ...) is given to the scalar
-// call untouched. Which instruction set runs is chosen once at run time, the best the CPU has:
-// AVX-512F (8 pairs per group), AVX2 (4 pairs), else the x86-64 baseline SSE2 (4 pairs, each
-// operation in two halves); other compilers or CPUs get the scalar loop. The lanes are compiled
-// once per instruction set from one source (the .ipp included under `#pragma GCC target`), so
-// the build needs no -march flag and runs on any x86-64. detail::ellipse_batch_isa() reads and
-// sets the choice (the tests run every one the CPU has).
+// call untouched. The instruction set is core/lane_isa.hpp's choice: AVX-512F (8 pairs per
+// group), AVX2 (4 pairs), the x86-64 baseline SSE2 (4 pairs, each operation in two halves), else
+// the scalar loop. The lanes are compiled once per instruction set from one source (the .ipp
+// included under `#pragma GCC target`).
 #pragma once
 
 #include <algorithm>
 #include <cstdint>
 #include <policies/shape/ellipse.hpp>
+#include <shearjam/core/lane_isa.hpp>
 #include <shearjam/geometry/common_normal.hpp>
 #include <shearjam/geometry/contact_geometry.hpp>
 #include <shearjam/geometry/ellipse_pairs.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
 #include <span>
-
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-#include <immintrin.h>
-#define SHEARJAM_ELLIPSE_LANES 1
-#if !defined(__clang__)
-#define SHEARJAM_ELLIPSE_LANES_TARGETS 1  // copies of the lanes under #pragma GCC target
-#endif
-#endif
 
 namespace shearjam {
 
@@ -46,110 +37,20 @@ struct ContactJob {
 
 namespace detail {
 
-enum class LaneIsa : int { scalar = 0, sse2 = 1, avx2 = 2, avx512 = 3 };
-
-/// The instruction set of the lanes: the best the CPU runs at the first call; tests may set a
-/// lower one (a higher one than the CPU has is refused: the setter returns the one in force).
-inline LaneIsa& lane_isa_slot() {
-  static LaneIsa isa = [] {
-#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
-    if (__builtin_cpu_supports("avx512f")) return LaneIsa::avx512;
-    if (__builtin_cpu_supports("avx2")) return LaneIsa::avx2;
-#endif
-#if defined(SHEARJAM_ELLIPSE_LANES)
-    return LaneIsa::sse2;
-#else
-    return LaneIsa::scalar;
-#endif
-  }();
-  return isa;
-}
-inline LaneIsa best_lane_isa() {
-  static const LaneIsa best = lane_isa_slot();
-  return best;
-}
-inline LaneIsa ellipse_batch_isa() { return lane_isa_slot(); }
-inline LaneIsa ellipse_batch_isa(LaneIsa want) {
-  const LaneIsa best = best_lane_isa();
-  lane_isa_slot() = static_cast<int>(want) <= static_cast<int>(best) ? want : best;
-  return lane_isa_slot();
-}
-
-#if defined(SHEARJAM_ELLIPSE_LANES)
-#define SHEARJAM_LANES_WIDTH 4
-namespace lanes_sse2 {
-namespace lanes {
-constexpr int W = SHEARJAM_LANES_WIDTH;
-typedef double V __attribute__((vector_size(8 * W)));
-typedef long M __attribute__((vector_size(8 * W)));
-typedef double V2 __attribute__((vector_size(16)));
-[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
-  for (int k = 0; k < W; k += 2) {
-    const V2 r = _mm_sqrt_pd(V2{x[k], x[k + 1]});
-    out[k] = r[0];
-    out[k + 1] = r[1];
-  }
-}
-}  // namespace lanes
-#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
-}  // namespace lanes_sse2
-#undef SHEARJAM_LANES_WIDTH
-#endif
-
-#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
-#pragma GCC push_options
-#pragma GCC target("avx2")
-#define SHEARJAM_LANES_WIDTH 4
-namespace lanes_avx2 {
-namespace lanes {
-constexpr int W = SHEARJAM_LANES_WIDTH;
-typedef double V __attribute__((vector_size(8 * W)));
-typedef long M __attribute__((vector_size(8 * W)));
-typedef double V4 __attribute__((vector_size(32)));
-[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
-  for (int k = 0; k < W; k += 4) {
-    const V4 r = _mm256_sqrt_pd(V4{x[k], x[k + 1], x[k + 2], x[k + 3]});
-    for (int l = 0; l < 4; ++l) out[k + l] = r[l];
-  }
-}
-}  // namespace lanes
-#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
-}  // namespace lanes_avx2
-#undef SHEARJAM_LANES_WIDTH
-#pragma GCC pop_options
-#endif
-
-#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
-#pragma GCC push_options
-#pragma GCC target("avx512f")
-#define SHEARJAM_LANES_WIDTH 8
-namespace lanes_avx512 {
-namespace lanes {
-constexpr int W = SHEARJAM_LANES_WIDTH;
-typedef double V __attribute__((vector_size(8 * W)));
-typedef long M __attribute__((vector_size(8 * W)));
-// (the masked form: the plain one starts from _mm512_undefined_pd, which GCC 12 flags as
-// maybe uninitialised)
-[[gnu::always_inline]] inline void sqrt_into(const V& x, V& out) {
-  out = _mm512_mask_sqrt_pd(x, static_cast<__mmask8>(0xFF), x);
-}
-}  // namespace lanes
-#include <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
-}  // namespace lanes_avx512
-#undef SHEARJAM_LANES_WIDTH
-#pragma GCC pop_options
-#endif
+// The lanes, once per instruction set (the namespaces lanes_* of core/lane_isa.hpp).
+#define SHEARJAM_LANES_KERNEL <shearjam/geometry/detail/ellipse_pair_lanes.ipp>
+#include <shearjam/core/detail/each_lane_isa.ipp>
 
 /// Pairs per group of the selected instruction set's lanes (1: no lanes).
 inline std::size_t lane_width() {
-  switch (ellipse_batch_isa()) {
-#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+  switch (lane_isa()) {
+#if defined(SHEARJAM_LANES_TARGETS)
     case LaneIsa::avx2:
       return lanes_avx2::lanes::W;
     case LaneIsa::avx512:
       return lanes_avx512::lanes::W;
 #endif
-#if defined(SHEARJAM_ELLIPSE_LANES)
+#if defined(SHEARJAM_LANES)
     case LaneIsa::sse2:
       return lanes_sse2::lanes::W;
 #endif
@@ -165,8 +66,8 @@ template <bool Full, bool Certified = false, class Job>
 std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeometry* out,
                                 bool* overlapping, unsigned char* left, double* excess = nullptr,
                                 bool* apart = nullptr) {
-  switch (ellipse_batch_isa()) {
-#if defined(SHEARJAM_ELLIPSE_LANES_TARGETS)
+  switch (lane_isa()) {
+#if defined(SHEARJAM_LANES_TARGETS)
     case LaneIsa::avx2: {
       constexpr std::size_t W = lanes_avx2::lanes::W;
       lanes_avx2::ellipse_pair_groups<Full, Certified>(jobs, count, out, overlapping, left, excess,
@@ -180,7 +81,7 @@ std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeome
       return count - count % W;
     }
 #endif
-#if defined(SHEARJAM_ELLIPSE_LANES)
+#if defined(SHEARJAM_LANES)
     case LaneIsa::sse2: {
       constexpr std::size_t W = lanes_sse2::lanes::W;
       lanes_sse2::ellipse_pair_groups<Full, Certified>(jobs, count, out, overlapping, left, excess,

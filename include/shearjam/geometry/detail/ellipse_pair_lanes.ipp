@@ -3,7 +3,8 @@
 // with the separation certificate along the warm-start normal (separation_certificate.hpp), made
 // from the first stage's values.
 //
-// Included once per instruction set by geometry/ellipse_pair_batch.hpp: for the baseline (each
+// Included once per instruction set by geometry/ellipse_pair_batch.hpp (through
+// core/detail/each_lane_isa.ipp): for the baseline (each
 // 4-lane operation becomes two SSE2 operations), and under `#pragma GCC target("avx2")` (4 lanes,
 // one AVX operation) and `("avx512f")` (8 lanes, one AVX-512 operation). Every lane performs the
 // scalar code's IEEE operations in the scalar code's order: the project builds with
@@ -15,8 +16,8 @@
 // in left[], and the caller makes the scalar call for it, which then takes the same branches as it
 // would have without the batch.
 //
-// The including file provides namespace lanes (W: lanes per group, V: W doubles, M: their lane
-// mask, sqrt_into(x, out)) for its instruction set. |x|, std::min and std::max are
+// core/lane_isa.hpp provides namespace lanes (W: lanes per group, V: W doubles, M: their lane
+// mask, sqrt_into(x, out)) for each instruction set. |x|, std::min and std::max are
 // written out as macros, not functions: with the baseline instruction set a function returning V
 // draws GCC's -Wpsabi note (a 32-byte vector return), though none is ever called out of line.
 #define SHEARJAM_LANES_ABS(x) ((V)((M)(x)&0x7fffffffffffffffL))
