@@ -69,7 +69,9 @@ inline double sign_or(double x, double fallback) {
   return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : fallback);
 }
 
-/// Segments S_i = {t e_i : |t| <= Li} and S_j = {r + t e_j : |t| <= Lj}.
+/// Segments S_i = {t e_i : |t| <= Li} and S_j = {r + t e_j : |t| <= Lj}. Its end-point test
+/// `consider` is always inlined: GCC's heuristics once left it out of line after an unrelated
+/// change, 8 % of a rod step (docs/performance.md, session 19).
 inline SegmentPair segment_pair(const Vec2& r, const Vec2& ei, double Li, const Vec2& ej, double Lj,
                                 const WarmStart* warm) {
   const Vec2 ui = perp(ei), uj = perp(ej);
@@ -120,7 +122,7 @@ inline SegmentPair segment_pair(const Vec2& r, const Vec2& ei, double Li, const 
   // End point p of one segment (q_centre: the centre of p's own segment) against the segment
   // {c + t e : |t| <= L}. p_on_j: p belongs to S_j (normal from the segment to p) or to S_i.
   auto consider = [&](const Vec2& p, const Vec2& q_centre, const Vec2& c, const Vec2& e,
-                      const Vec2& u, double L, bool p_on_j) {
+                      const Vec2& u, double L, bool p_on_j) __attribute__((always_inline)) {
     const Vec2 pc = p - c;
     const double t = pc.dot(e);
     if (std::abs(t) < L) {
