@@ -10,6 +10,7 @@
 #include <shearjam/geometry/contact.hpp>
 #include <shearjam/geometry/ellipse_pair_batch.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
+#include <type_traits>
 #include <vector>
 
 namespace {
@@ -18,24 +19,48 @@ using namespace shearjam;
 using detail::LaneIsa;
 
 /// Random ellipse pairs near contact (signed distance in [-0.1, 0.1] of the smaller width, any
-/// orientation, a in [0.5, 1.5], alpha in [1, 5]), the signed distance bisected along a ray.
-struct PairSet {
-  std::vector<Ellipse> si, sj;
+/// orientation, a in [0.5, 1.5], alpha in [1, 5]), the signed distance bisected along a ray;
+/// SJ = Disc: body j a disc of diameter in [0.5, 1.5] (a host's disc wall). A share `deep` of
+/// the pairs overlap by 0.3 to 0.7 of body j's size instead, where the certificate of the local
+/// optimum fails and the global search decides.
+template <class SJ = Ellipse>
+struct PairSetOf {
+  std::vector<Ellipse> si;
+  std::vector<SJ> sj;
   std::vector<Pose> pi, pj;
 };
+using PairSet = PairSetOf<Ellipse>;
 
-PairSet near_contact_pairs(std::size_t count, std::uint64_t seed) {
+template <class SJ = Ellipse>
+PairSetOf<SJ> near_contact_pairs(std::size_t count, std::uint64_t seed, double deep = 0.0) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
-  PairSet set;
+  PairSetOf<SJ> set;
   for (std::size_t p = 0; p < count; ++p) {
     const double ai = 0.5 + U(rng), aj = 0.5 + U(rng);
-    const Ellipse si(ai, ai / (1.0 + 4.0 * U(rng))), sj(aj, aj / (1.0 + 4.0 * U(rng)));
+    const Ellipse si(ai, ai / (1.0 + 4.0 * U(rng)));
+    const double alpha_j = 1.0 + 4.0 * U(rng);
+    SJ sj = [&] {
+      if constexpr (std::is_same_v<SJ, Disc>) {
+        return Disc(aj);
+      } else {
+        return Ellipse(aj, aj / alpha_j);
+      }
+    }();
+    const double width_j = [&] {
+      if constexpr (std::is_same_v<SJ, Disc>) {
+        return sj.diameter;
+      } else {
+        return sj.b;
+      }
+    }();
     const Pose pi_{Vec2{20.0 * U(rng) - 10.0, 20.0 * U(rng) - 10.0}, 2.0 * pi * U(rng)};
     const double theta_j = 2.0 * pi * U(rng);
     const Vec2 dir = unit(2.0 * pi * U(rng));
-    const double target = (0.2 * U(rng) - 0.1) * std::min(si.b, sj.b);
-    double lo = 0.0, hi = si.a + sj.a;
+    const double target = deep > 0.0 && U(rng) < deep
+                              ? -(0.3 + 0.4 * U(rng)) * aj
+                              : (0.2 * U(rng) - 0.1) * std::min(si.b, width_j);
+    double lo = 0.0, hi = si.a + aj;
     for (int it = 0; it < 60; ++it) {
       const double mid = 0.5 * (lo + hi);
       (contact(si, pi_, sj, Pose{pi_.centre + mid * dir, theta_j}).signed_distance < target ? lo
@@ -52,7 +77,8 @@ PairSet near_contact_pairs(std::size_t count, std::uint64_t seed) {
 
 /// Warm starts as a host has them: most from the previous step of a slowly moving pair, and a
 /// share of the cases the fast path must refuse (none, unnormalised by round-off, far off).
-std::vector<WarmStart> host_like_warm_starts(const PairSet& set, std::uint64_t seed) {
+template <class SJ>
+std::vector<WarmStart> host_like_warm_starts(const PairSetOf<SJ>& set, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::vector<WarmStart> warm(set.si.size());
@@ -73,9 +99,10 @@ std::vector<WarmStart> host_like_warm_starts(const PairSet& set, std::uint64_t s
   return warm;
 }
 
-std::vector<ContactJob<Ellipse, Ellipse>> jobs_of(const PairSet& set, std::vector<WarmStart>& w,
-                                                  std::size_t begin, std::size_t end) {
-  std::vector<ContactJob<Ellipse, Ellipse>> jobs;
+template <class SJ>
+std::vector<ContactJob<Ellipse, SJ>> jobs_of(const PairSetOf<SJ>& set, std::vector<WarmStart>& w,
+                                             std::size_t begin, std::size_t end) {
+  std::vector<ContactJob<Ellipse, SJ>> jobs;
   for (std::size_t p = begin; p < end; ++p)
     jobs.push_back({&set.si[p], &set.pi[p], &set.sj[p], set.pj[p], &w[p]});
   return jobs;
@@ -180,12 +207,14 @@ TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEver
   }
 }
 
-TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBitForBit) {
+/// The certified batch of pairs (ellipse, SJ) against the scalar calls, on every instruction set.
+template <class SJ>
+void expect_certified_batch_is_the_scalar_calls(std::uint64_t seed, double deep = 0.0) {
   // On every instruction set: excess and the verdict of the separation certificate along the warm
   // start (separation::excess, certified_apart_unbranched) to the bit, no solve and the warm start
   // untouched where it proves the pair apart, contact_if_overlapping() where it does not.
-  const PairSet set = near_contact_pairs(kPairs, 41);
-  const std::vector<WarmStart> warm0 = host_like_warm_starts(set, 42);
+  const PairSetOf<SJ> set = near_contact_pairs<SJ>(kPairs, seed, deep);
+  const std::vector<WarmStart> warm0 = host_like_warm_starts(set, seed + 1);
   std::vector<WarmStart> warm_scalar = warm0;
   std::vector<ContactGeometry> expected(kPairs);
   std::vector<char> expected_flag(kPairs), expected_apart(kPairs);
@@ -236,6 +265,17 @@ TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBit
   }
 }
 
+TEST(EllipsePairBatch, CertifiedBatchIsTheCertificateThenContactIfOverlappingBitForBit) {
+  expect_certified_batch_is_the_scalar_calls<Ellipse>(41);
+}
+
+TEST(EllipsePairBatch, CertifiedDiscBatchIsTheReversedScalarCallBitForBit) {
+  // Ellipses against discs (a host's disc walls): the lanes solve the pair reversed, as
+  // contact_if_overlapping(ellipse, disc) does, and the certificate in the pair's own order; a
+  // fifth of the pairs overlap deeply (the optimum's own certificate then decides).
+  expect_certified_batch_is_the_scalar_calls<Disc>(43, 0.2);
+}
+
 TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToTheScalarCall) {
   // White box: the groups themselves. Pairs with a warm start from the previous step must be
   // settled in the lanes (else the batch would be the scalar loop, and the two tests above
@@ -278,6 +318,55 @@ TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToThe
       EXPECT_TRUE(same_bits(out[p], g)) << "pair " << p;
     }
     EXPECT_GT(settled, 9 * eligible / 10) << "isa " << int(isa);
+  }
+}
+
+TEST(EllipsePairBatch, TheLanesSettleTheHostLikeDiscPairs) {
+  // White box, as above, for ellipses against discs: the certified groups must settle most
+  // pairs with a warm start from the previous step (else the disc test above would compare the
+  // scalar call with itself), with the scalar call's overlap and warm start.
+  const PairSetOf<Disc> set = near_contact_pairs<Disc>(1024, 33);
+  std::vector<WarmStart> warm = host_like_warm_starts(set, 34);
+  const std::vector<WarmStart> warm0 = warm;
+  const auto jobs = jobs_of(set, warm, 0, 1024);
+  std::vector<ContactGeometry> out(1024);
+  std::unique_ptr<bool[]> flag(new bool[1024]), apart(new bool[1024]);
+  std::vector<double> excess(1024);
+  std::vector<unsigned char> left(1024);
+  IsaGuard guard;
+  for (LaneIsa isa : runnable_isas()) {
+    if (isa == LaneIsa::scalar) continue;
+    detail::lane_isa(isa);
+    warm = warm0;
+    const std::size_t covered = detail::ellipse_pair_groups<false, true>(
+        jobs.data(), 1024, out.data(), flag.get(), left.data(), excess.data(), apart.get());
+    ASSERT_EQ(covered, 1024u);
+    long settled = 0, proved = 0, warm_started = 0;
+    for (std::size_t p = 0; p < 1024; ++p) {
+      if (!warm0[p].valid) {
+        EXPECT_TRUE(left[p]) << "pair " << p;
+        continue;
+      }
+      ++warm_started;
+      if (apart[p]) {
+        ++proved;
+        continue;
+      }
+      if (left[p]) continue;
+      ++settled;
+      WarmStart w = warm0[p];
+      ContactGeometry g;
+      const bool overlapping =
+          contact_if_overlapping(set.si[p], set.pi[p], set.sj[p], set.pj[p], &w, g);
+      ASSERT_EQ(flag[p], overlapping) << "pair " << p;
+      EXPECT_TRUE(same_bits(warm[p], w)) << "pair " << p;
+      if (overlapping) {
+        EXPECT_TRUE(same_overlap_bits(out[p], g)) << "pair " << p;
+      }
+    }
+    // a tenth of the warm starts are refused on purpose (unnormalised, or 90 degrees off)
+    EXPECT_GT(settled + proved, 8 * warm_started / 10) << "isa " << int(isa);
+    EXPECT_GT(settled, warm_started / 3) << "isa " << int(isa);
   }
 }
 

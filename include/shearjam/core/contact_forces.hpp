@@ -195,6 +195,9 @@ class ContactForceField {
   /// Spherocylinder pairs within reach are also tested by the axes certificate (both loops).
   static constexpr bool axes_certificate = std::same_as<Shape, Spherocylinder>;
   static constexpr bool batched_walls = batched_pairs && std::same_as<wall_shape_type, Ellipse>;
+  /// Disc walls of ellipse particles: a block's wall pairs go through a batch of their own
+  /// (certified_contact_if_overlapping_batch for ellipse-disc jobs, the scalar bits).
+  static constexpr bool batched_disc_walls = batched_pairs && std::same_as<wall_shape_type, Disc>;
   /// Pairs that use the separation certificate (an ellipse in them) keep it cached along the
   /// bodies' odometers (geometry/separation_certificate.hpp, apart_deadline): a pair the cache
   /// vouches for costs no support function. Other shapes keep no odometers.
@@ -1332,12 +1335,20 @@ class ContactForceField {
   struct BatchScratch {
     std::vector<EllipseCandidate> candidates;
     std::vector<ContactJob<Ellipse, Ellipse>> jobs;
+    // ellipse-disc wall pairs (batched_disc_walls): their jobs and certificates; their results
+    // go to scalar_geometry and scalar_overlapping
+    std::vector<ContactJob<Ellipse, Disc>> wall_jobs;
+    std::vector<double> wall_excess;
+    std::unique_ptr<bool[]> wall_apart;
     std::vector<ContactGeometry> geometry, scalar_geometry;
     std::vector<double> excess;  // the jobs' certificates (certified_contact_if_overlapping_batch)
     std::unique_ptr<bool[]> overlapping, scalar_overlapping, apart;
     BatchScratch()
         : candidates(block_pairs),
           jobs(block_pairs),
+          wall_jobs(batched_disc_walls ? block_pairs : 0),
+          wall_excess(batched_disc_walls ? block_pairs : 0),
+          wall_apart(batched_disc_walls ? new bool[block_pairs] : nullptr),
           geometry(block_pairs),
           scalar_geometry(block_pairs),
           excess(block_pairs),
@@ -1348,12 +1359,16 @@ class ContactForceField {
     BatchScratch& operator=(const BatchScratch&) { return *this; }
     static constexpr std::size_t bytes() {
       return block_pairs * (sizeof(EllipseCandidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
-                            2 * sizeof(ContactGeometry) + sizeof(double) + 3 * sizeof(bool));
+                            2 * sizeof(ContactGeometry) + sizeof(double) + 3 * sizeof(bool)) +
+             (batched_disc_walls ? block_pairs * (sizeof(ContactJob<Ellipse, Disc>) +
+                                                  sizeof(double) + sizeof(bool))
+                                 : 0);
     }
   };
   /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
-  /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, the others (walls of
-  /// another shape) by the scalar call, then every overlapping candidate added in pair order.
+  /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, those with disc walls
+  /// in another, the others (walls of another shape) by the scalar call, then every overlapping
+  /// candidate added in pair order.
   /// gather: the candidates are picked without a branch on the two tests (as in reach_block).
   template <bool Deferring, bool Recording>
   void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, bool gather, BatchScratch& b,
@@ -1363,7 +1378,8 @@ class ContactForceField {
     std::size_t nc = 0, nj = 0, ns = 0;
     // Candidate k (within reach, not vouched apart by a cached certificate), whose image of b
     // has pose pose_b: an ellipse pair becomes a job of the certified batch, which tests its
-    // certificate in the lanes; a wall body of another shape is certified and solved here.
+    // certificate in the lanes, and so does a disc wall body in the ellipse-disc batch; a wall
+    // body of another shape is certified and solved here.
     auto add_candidate = [&](EllipseCandidate k, const Pose& pose_b) {
       NeighbourPair& pair = pairs[k.pair];
       const RankedBody& a = body_[k.a];
@@ -1373,6 +1389,9 @@ class ContactForceField {
       } else if constexpr (batched_walls) {
         b.jobs[nj] = {&a.shape(), &a.pose(), &wall_shapes_[k.b - n_], pose_b, &pair.warm};
         k.result = static_cast<std::int32_t>(nj++);
+      } else if constexpr (batched_disc_walls) {
+        b.wall_jobs[ns] = {&a.shape(), &a.pose(), &wall_shapes_[k.b - n_], pose_b, &pair.warm};
+        k.result = -1 - static_cast<std::int32_t>(ns++);
       } else {
         // few, a predictable branch on the wall
         if (certified_apart(pair, PairSlot{k.a, k.b, 0.0}, pose_b)) return;
@@ -1407,6 +1426,11 @@ class ContactForceField {
     }
     certified_contact_if_overlapping_batch(std::span(b.jobs.data(), nj), b.geometry.data(),
                                            b.overlapping.get(), b.excess.data(), b.apart.get());
+    if constexpr (batched_disc_walls) {
+      certified_contact_if_overlapping_batch(std::span(b.wall_jobs.data(), ns),
+                                             b.scalar_geometry.data(), b.scalar_overlapping.get(),
+                                             b.wall_excess.data(), b.wall_apart.get());
+    }
     const PairSlot* const slots = neighbours_.slots().data();
     for (std::size_t q = 0; q < nc; ++q) {
       const EllipseCandidate& k = cand[q];
@@ -1414,6 +1438,12 @@ class ContactForceField {
       if (k.result >= 0 && b.apart[r]) {  // proved apart: its certificate cached, nothing solved
         cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0}, b.excess[r]);
         continue;
+      }
+      if constexpr (batched_disc_walls) {
+        if (k.result < 0 && b.wall_apart[r]) {
+          cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0}, b.wall_excess[r]);
+          continue;
+        }
       }
       const bool overlapping = k.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
       if (!overlapping) continue;

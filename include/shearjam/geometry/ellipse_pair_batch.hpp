@@ -13,13 +13,16 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <policies/shape/disc.hpp>
 #include <policies/shape/ellipse.hpp>
 #include <shearjam/core/lane_isa.hpp>
 #include <shearjam/geometry/common_normal.hpp>
+#include <shearjam/geometry/contact.hpp>
 #include <shearjam/geometry/contact_geometry.hpp>
 #include <shearjam/geometry/ellipse_pairs.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
 #include <span>
+#include <type_traits>
 
 namespace shearjam {
 
@@ -98,10 +101,9 @@ std::size_t ellipse_pair_groups(const Job* jobs, std::size_t count, ContactGeome
 /// last pair that write to scratch, then the scalar call for every pair left over. Certified
 /// (not Full): each pair's separation certificate first (into excess and apart), and only the
 /// pairs it does not prove apart solved.
-template <bool Full, bool Certified = false>
-void ellipse_pair_batch(std::span<const ContactJob<Ellipse, Ellipse>> jobs, ContactGeometry* out,
-                        bool* overlapping, double* excess = nullptr, bool* apart = nullptr) {
-  using Job = ContactJob<Ellipse, Ellipse>;
+template <bool Full, bool Certified = false, class Job>
+void ellipse_pair_batch(std::span<const Job> jobs, ContactGeometry* out, bool* overlapping,
+                        double* excess = nullptr, bool* apart = nullptr) {
   constexpr std::size_t chunk = 256, max_width = 16;
   unsigned char left[chunk];
   const std::size_t n = jobs.size();
@@ -207,6 +209,14 @@ inline void contact_if_overlapping_batch(std::span<const ContactJob<Ellipse, Ell
 inline void certified_contact_if_overlapping_batch(
     std::span<const ContactJob<Ellipse, Ellipse>> jobs, ContactGeometry* out, bool* overlapping,
     double* excess, bool* apart) {
+  detail::ellipse_pair_batch<false, true>(jobs, out, overlapping, excess, apart);
+}
+/// The same for ellipses against discs (a host's disc walls), to the bit of the scalar
+/// separation::excess(ellipse, disc) and contact_if_overlapping(ellipse, disc), which solves the
+/// pair reversed (contact.hpp): the lanes solve it reversed too (ellipse_pair_lanes.ipp).
+inline void certified_contact_if_overlapping_batch(std::span<const ContactJob<Ellipse, Disc>> jobs,
+                                                   ContactGeometry* out, bool* overlapping,
+                                                   double* excess, bool* apart) {
   detail::ellipse_pair_batch<false, true>(jobs, out, overlapping, excess, apart);
 }
 

@@ -39,11 +39,18 @@
 /// (separation::excess, operation for operation), into excess[k] and apart[k] = warm valid and
 /// excess > 0; a lane it proves apart is not solved (not overlapping, its warm start untouched,
 /// left[k] = 0).
+/// A job of an ellipse and a disc (ContactJob<Ellipse, Disc>, not Full) is solved as the scalar
+/// call solves it (contact.hpp, contact_if_overlapping_reversed): the disc as body i, the
+/// ellipse as body j, the warm-start normal negated, DiscModel's support (h = r, no derivatives,
+/// bound4 {0, r}, min radius r / 1), and the normal negated again on the way out; its
+/// certificate in the job's own order, as separation::excess(ellipse, disc) computes it.
 template <bool Full, bool Certified, class Job>
 [[gnu::always_inline]] inline void ellipse_pair_group(const Job* jobs, ContactGeometry* out,
                                                       bool* overlapping, unsigned char* left,
                                                       double* excess, bool* apart) {
   static_assert(!(Full && Certified));
+  constexpr bool disc_j = std::is_same_v<std::remove_cvref_t<decltype(*jobs[0].sj)>, Disc>;
+  static_assert(!(Full && disc_j));
   using lanes::M;
   using lanes::V;
   constexpr int W = lanes::W;
@@ -52,20 +59,37 @@ template <bool Full, bool Certified, class Job>
   M valid;
   for (int k = 0; k < W; ++k) {
     const Job& q = jobs[k];
-    len_i[k] = q.si->a;
-    wid_i[k] = q.si->b;
-    len_j[k] = q.sj->a;
-    wid_j[k] = q.sj->b;
-    cix[k] = q.pose_i->centre.x();
-    ciy[k] = q.pose_i->centre.y();
-    eix[k] = q.pose_i->axis.x();
-    eiy[k] = q.pose_i->axis.y();
-    cjx[k] = q.pose_j.centre.x();
-    cjy[k] = q.pose_j.centre.y();
-    ejx[k] = q.pose_j.axis.x();
-    ejy[k] = q.pose_j.axis.y();
-    wnx[k] = q.warm->nx;
-    wny[k] = q.warm->ny;
+    if constexpr (disc_j) {  // reversed: the disc is body i (a = b = its diameter)
+      len_i[k] = q.sj->diameter;
+      wid_i[k] = q.sj->diameter;
+      len_j[k] = q.si->a;
+      wid_j[k] = q.si->b;
+      cix[k] = q.pose_j.centre.x();
+      ciy[k] = q.pose_j.centre.y();
+      eix[k] = q.pose_j.axis.x();
+      eiy[k] = q.pose_j.axis.y();
+      cjx[k] = q.pose_i->centre.x();
+      cjy[k] = q.pose_i->centre.y();
+      ejx[k] = q.pose_i->axis.x();
+      ejy[k] = q.pose_i->axis.y();
+      wnx[k] = -q.warm->nx;  // flip_warm: exact
+      wny[k] = -q.warm->ny;
+    } else {
+      len_i[k] = q.si->a;
+      wid_i[k] = q.si->b;
+      len_j[k] = q.sj->a;
+      wid_j[k] = q.sj->b;
+      cix[k] = q.pose_i->centre.x();
+      ciy[k] = q.pose_i->centre.y();
+      eix[k] = q.pose_i->axis.x();
+      eiy[k] = q.pose_i->axis.y();
+      cjx[k] = q.pose_j.centre.x();
+      cjy[k] = q.pose_j.centre.y();
+      ejx[k] = q.pose_j.axis.x();
+      ejy[k] = q.pose_j.axis.y();
+      wnx[k] = q.warm->nx;
+      wny[k] = q.warm->ny;
+    }
     valid[k] = q.warm->valid ? -1 : 0;
   }
   const V Ai = 0.25 * len_i * len_i, Bi = 0.25 * wid_i * wid_i, hai = 0.5 * len_i,
@@ -86,7 +110,7 @@ template <bool Full, bool Certified, class Job>
   };
   struct Stage {
     Support si, sj;
-    V f, f1, f2, f3, d, e_f;
+    V ndr, f, f1, f2, f3, d, e_f;
     M concave, accepted;
   };
   auto stage = [&](const V& mx, const V& my) __attribute__((always_inline)) {
@@ -107,9 +131,14 @@ template <bool Full, bool Certified, class Job>
       return v;
     };
     Stage st;
-    st.si = support(Ai, Bi, eix, eiy);
+    if constexpr (disc_j) {  // DiscModel::eval: h = r, no derivatives
+      st.si = Support{hai, V{}, V{}, V{}, V{}, V{}, V{}, V{}};
+    } else {
+      st.si = support(Ai, Bi, eix, eiy);
+    }
     st.sj = support(Aj, Bj, ejx, ejy);
     const V ndr = mx * rx + my * ry, pdr = (-my) * rx + mx * ry;  // n.r, perp(n).r
+    st.ndr = ndr;
     st.f = ndr - st.si.h - st.sj.h;
     st.f1 = pdr - st.si.h1 - st.sj.h1;
     st.f2 = -ndr - st.si.h2 - st.sj.h2;
@@ -136,7 +165,9 @@ template <bool Full, bool Certified, class Job>
                                          G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
       return Bound{d4, A * B * (I * I2), eps <= 0.5};  // eps > 1/2: no bound, the scalar rejects
     };
-    const Bound bd_i = bound4(st.si, Ai, Bi), bd_j = bound4(st.sj, Aj, Bj);
+    // DiscModel::bound4: {0, r}
+    const Bound bd_i = disc_j ? Bound{V{}, hai, M{} == 0} : bound4(st.si, Ai, Bi);
+    const Bound bd_j = bound4(st.sj, Aj, Bj);
     const V M4 = SHEARJAM_LANES_ABS(ndr) + T * SHEARJAM_LANES_ABS(pdr) + bd_i.d4 + bd_j.d4;
     const V a3T = SHEARJAM_LANES_ABS(st.f3) * T, M4T = 0.5 * M4 * T * T;
     const V m = -(st.f2 + a3T + M4T);
@@ -172,7 +203,10 @@ template <bool Full, bool Certified, class Job>
   // term, operation for operation.
   M proven_apart{};
   if constexpr (Certified) {
-    const V e = st.f - separation::margin * (st.si.h + st.sj.h);
+    // an ellipse-disc job in its own order: (n.r - h_ellipse) - h_disc (the lanes' r and n are
+    // both negated, so their n.r is the job's)
+    const V e = disc_j ? ((st.ndr - st.sj.h) - st.si.h) - separation::margin * (st.sj.h + st.si.h)
+                       : st.f - separation::margin * (st.si.h + st.sj.h);
     proven_apart = valid & (e > 0.0);
     for (int k = 0; k < W; ++k) {
       excess[k] = e[k];
@@ -230,9 +264,11 @@ template <bool Full, bool Certified, class Job>
 
   // ---- certified: (f_err - f) den_i den_j <= (num_i den_j + num_j den_i)(1 - 1e-9)
   {
-    const V di = SHEARJAM_LANES_MAX(hai, hbi), dj = SHEARJAM_LANES_MAX(haj, hbj);
-    ok &= (e_f - f) * (di * dj) <=
-          (SHEARJAM_LANES_MIN(Ai, Bi) * dj + SHEARJAM_LANES_MIN(Aj, Bj) * di) * (1.0 - 1e-9);
+    // min_radius_num / min_radius_den: min(A, B) / max(ha, hb), a disc's r / 1
+    const V di = disc_j ? V{} + 1.0 : SHEARJAM_LANES_MAX(hai, hbi);
+    const V ni = disc_j ? hai : SHEARJAM_LANES_MIN(Ai, Bi);
+    const V dj = SHEARJAM_LANES_MAX(haj, hbj);
+    ok &= (e_f - f) * (di * dj) <= (ni * dj + SHEARJAM_LANES_MIN(Aj, Bj) * di) * (1.0 - 1e-9);
   }
 
   // ---- finish: the surface points h n + h' perp(n), their midpoint, the radii A B / h^3
@@ -254,8 +290,9 @@ template <bool Full, bool Certified, class Job>
       continue;
     }
     WarmStart& warm = *jobs[k].warm;
-    warm.nx = nx[k];  // WarmStart::store(g.normal)
-    warm.ny = ny[k];
+    const double sign = disc_j ? -1.0 : 1.0;  // flip_warm and swapped(): exact
+    warm.nx = sign * nx[k];                  // WarmStart::store(g.normal)
+    warm.ny = sign * ny[k];
     warm.valid = true;
     warm.apart_until = WarmStart::nothing_cached;
     ContactGeometry& g = out[k];
@@ -264,7 +301,7 @@ template <bool Full, bool Certified, class Job>
       if (!(f[k] < 0.0)) continue;
     }
     g.signed_distance = f[k];
-    g.normal = Vec2{nx[k], ny[k]};
+    g.normal = Vec2{sign * nx[k], sign * ny[k]};
     g.contact_point = Vec2{cpx[k], cpy[k]};
     if constexpr (Full) {
       g.point_i = Vec2{pix[k], piy[k]};
