@@ -1,7 +1,9 @@
 // The ellipse-ellipse one-evaluation warm path (CommonNormal<EllipseModel, EllipseModel>::try_warm,
 // accept, polish, certified, then finish) on lanes::W pairs at once, in SIMD lanes; optionally
 // with the separation certificate along the warm-start normal (separation_certificate.hpp), made
-// from the first stage's values.
+// from the first stage's values. Ellipse-disc jobs take the path of
+// CommonNormal<DiscModel, EllipseModel>, reversed as contact.hpp reverses them
+// (ellipse_pair_group).
 //
 // Included once per instruction set by geometry/ellipse_pair_batch.hpp (through
 // core/detail/each_lane_isa.ipp): for the baseline (each
