@@ -108,6 +108,18 @@ std::vector<ContactJob<Ellipse, SJ>> jobs_of(const PairSetOf<SJ>& set, std::vect
   return jobs;
 }
 
+/// f(begin, end) over [0, n) in consecutive batches of lengths 0, step, 2 step, ... modulo cycle
+/// (the empty ones included), so that the batch meets every length below cycle at many offsets.
+template <class F>
+void in_chunks(std::size_t n, std::size_t step, std::size_t cycle, F&& f) {
+  std::size_t p = 0;
+  for (std::size_t len = 0; p < n; len = (len + step) % cycle) {
+    const std::size_t end = std::min(n, p + len);
+    f(p, end);
+    p = end;
+  }
+}
+
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 bool same_bits(const Vec2& a, const Vec2& b) {
   return same_bits(a.x(), b.x()) && same_bits(a.y(), b.y());
@@ -156,13 +168,9 @@ TEST(EllipsePairBatch, ContactBatchEqualsContactPairByPairBitForBitOnEveryInstru
     std::vector<WarmStart> warm = warm0;
     std::vector<ContactGeometry> got(kPairs);
     // uneven batch lengths, so that every remainder of a group of four occurs
-    std::size_t p = 0;
-    for (std::size_t len = 0; p < kPairs; len = (len + 1) % 11) {
-      const std::size_t end = std::min(kPairs, p + len);
-      const auto jobs = jobs_of(set, warm, p, end);
-      contact_batch(jobs, got.data() + p);
-      p = end;
-    }
+    in_chunks(kPairs, 1, 11, [&](std::size_t p, std::size_t end) {
+      contact_batch(jobs_of(set, warm, p, end), got.data() + p);
+    });
     for (std::size_t q = 0; q < kPairs; ++q) {
       ASSERT_TRUE(same_bits(got[q], expected[q]))
           << "pair " << q << " isa " << int(isa) << ": s " << got[q].signed_distance << " vs "
@@ -187,13 +195,9 @@ TEST(EllipsePairBatch, OverlapOnlyBatchEqualsContactIfOverlappingBitForBitOnEver
     std::vector<WarmStart> warm = warm0;
     std::vector<ContactGeometry> got(kPairs);
     std::unique_ptr<bool[]> flag(new bool[kPairs]);
-    std::size_t p = 0;
-    for (std::size_t len = 0; p < kPairs; len = (len + 3) % 13) {
-      const std::size_t end = std::min(kPairs, p + len);
-      const auto jobs = jobs_of(set, warm, p, end);
-      contact_if_overlapping_batch(jobs, got.data() + p, flag.get() + p);
-      p = end;
-    }
+    in_chunks(kPairs, 3, 13, [&](std::size_t p, std::size_t end) {
+      contact_if_overlapping_batch(jobs_of(set, warm, p, end), got.data() + p, flag.get() + p);
+    });
     long overlapping = 0;
     for (std::size_t q = 0; q < kPairs; ++q) {
       ASSERT_EQ(flag[q], bool(expected_flag[q])) << "pair " << q << " isa " << int(isa);
@@ -235,14 +239,10 @@ void expect_certified_batch_is_the_scalar_calls(std::uint64_t seed, double deep 
     std::vector<ContactGeometry> got(kPairs);
     std::unique_ptr<bool[]> flag(new bool[kPairs]), apart(new bool[kPairs]);
     std::vector<double> excess(kPairs);
-    std::size_t p = 0;
-    for (std::size_t len = 0; p < kPairs; len = (len + 5) % 17) {
-      const std::size_t end = std::min(kPairs, p + len);
-      const auto jobs = jobs_of(set, warm, p, end);
-      certified_contact_if_overlapping_batch(jobs, got.data() + p, flag.get() + p,
-                                             excess.data() + p, apart.get() + p);
-      p = end;
-    }
+    in_chunks(kPairs, 5, 17, [&](std::size_t p, std::size_t end) {
+      certified_contact_if_overlapping_batch(jobs_of(set, warm, p, end), got.data() + p,
+                                             flag.get() + p, excess.data() + p, apart.get() + p);
+    });
     long overlapping = 0, proved = 0;
     for (std::size_t q = 0; q < kPairs; ++q) {
       ASSERT_TRUE(same_bits(excess[q], expected_excess[q])) << "pair " << q << " isa " << int(isa);

@@ -233,6 +233,19 @@ int flipped_images(const std::vector<NeighbourPair>& pairs, const state_type& bu
   return flipped;
 }
 
+/// The two boxes of the loop tests: the wide one (L > 5) caches its list's image shifts; the
+/// short one cannot, and there some pairs' nearest image flips between the list's build and now
+/// (else the short box would prove nothing more than the wide one).
+template <class Field>
+void expect_cached_shifts_or_flipping_images(const Field& field, const state_type& build,
+                                             const state_type& now, double L) {
+  EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
+  const int flipped = flipped_images(field.neighbours().pairs(), build, now, L);
+  if (L < 5.0) {
+    EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
+  }
+}
+
 /// The field's pair loop set up for a comparison: threads, gathered or branching, the recording
 /// on or off, and its list built at x_build.
 template <class Field>
@@ -331,11 +344,7 @@ TEST(DiscLoop, GatheringRecordsWhatBranchingRecordsAndGivesConcentricDiscsToTheG
     }
     ContactForceField<Disc, Hookean, Unbounded> field(shapes, Unbounded{L}, Hookean({1.0}), 0.3);
     field.force_rebuild(x);
-    EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
-    const int flipped = flipped_images(field.neighbours().pairs(), x, moved, L);
-    if (L < 5.0) {
-      EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
-    }
+    expect_cached_shifts_or_flipping_images(field, x, moved, L);
     for (const bool at_build : {true, false}) {
       const state_type& at = at_build ? x : moved;
       const DiscEvaluation reference = evaluate_discs(field, shapes, c, x, at, 1, false);
@@ -446,11 +455,7 @@ TEST(EllipseLoop, GatheringRecordsWhatBranchingRecordsWithTheCacheAndWithoutCach
     }
     ContactForceField<Ellipse, Hookean, Unbounded> field(shapes, Unbounded{L}, Hookean({1.0}), 0.3);
     field.force_rebuild(squeezed);
-    EXPECT_EQ(field.neighbours().shifts_cached(), L > 5.0) << "box " << L;
-    const int flipped = flipped_images(field.neighbours().pairs(), squeezed, moved, L);
-    if (L < 5.0) {
-      EXPECT_GT(flipped, 0) << "no image flips: the short box proves nothing more";
-    }
+    expect_cached_shifts_or_flipping_images(field, squeezed, moved, L);
     const EllipseEvaluation reference =
         evaluate_ellipses(field, shapes, squeezed, moved, 1, false, true);
     ASSERT_GT(reference.contacts_flowing, static_cast<long>(shapes.size()) / 2)

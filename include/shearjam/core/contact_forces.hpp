@@ -1328,21 +1328,22 @@ class ContactForceField {
     std::uint32_t pair;     // its index p in the list
     std::int32_t deferred;  // its slot in defer_buffer_ (Deferring), or -1
     double image_x;         // x_b - shift: x of b's image nearest to a
-    std::int32_t result;    // >= 0: its batch job; < 0: -1 - its scalar result
+    std::int32_t result;    // >= 0: its ellipse-ellipse job; < 0: -1 - its wall result
   };
   static_assert(sizeof(EllipseCandidate) == 32);
   /// One thread's work arrays for batched_block, sized for a block (allocated once).
   struct BatchScratch {
     std::vector<EllipseCandidate> candidates;
     std::vector<ContactJob<Ellipse, Ellipse>> jobs;
-    // ellipse-disc wall pairs (batched_disc_walls): their jobs and certificates; their results
-    // go to scalar_geometry and scalar_overlapping
+    // ellipse-disc wall pairs (batched_disc_walls): their jobs and certificates; their results,
+    // as those of the wall pairs of another shape (solved one by one), go to wall_geometry and
+    // wall_overlapping
     std::vector<ContactJob<Ellipse, Disc>> wall_jobs;
     std::vector<double> wall_excess;
     std::unique_ptr<bool[]> wall_apart;
-    std::vector<ContactGeometry> geometry, scalar_geometry;
+    std::vector<ContactGeometry> geometry, wall_geometry;
     std::vector<double> excess;  // the jobs' certificates (certified_contact_if_overlapping_batch)
-    std::unique_ptr<bool[]> overlapping, scalar_overlapping, apart;
+    std::unique_ptr<bool[]> overlapping, wall_overlapping, apart;
     BatchScratch()
         : candidates(block_pairs),
           jobs(block_pairs),
@@ -1350,10 +1351,10 @@ class ContactForceField {
           wall_excess(batched_disc_walls ? block_pairs : 0),
           wall_apart(batched_disc_walls ? new bool[block_pairs] : nullptr),
           geometry(block_pairs),
-          scalar_geometry(block_pairs),
+          wall_geometry(block_pairs),
           excess(block_pairs),
           overlapping(new bool[block_pairs]),
-          scalar_overlapping(new bool[block_pairs]),
+          wall_overlapping(new bool[block_pairs]),
           apart(new bool[block_pairs]) {}
     BatchScratch(const BatchScratch&) : BatchScratch() {}
     BatchScratch& operator=(const BatchScratch&) { return *this; }
@@ -1395,8 +1396,8 @@ class ContactForceField {
       } else {
         // few, a predictable branch on the wall
         if (certified_apart(pair, PairSlot{k.a, k.b, 0.0}, pose_b)) return;
-        b.scalar_overlapping[ns] = contact_if_overlapping(
-            a.shape(), a.pose(), wall_shapes_[k.b - n_], pose_b, &pair.warm, b.scalar_geometry[ns]);
+        b.wall_overlapping[ns] = contact_if_overlapping(a.shape(), a.pose(), wall_shapes_[k.b - n_],
+                                                        pose_b, &pair.warm, b.wall_geometry[ns]);
         k.result = -1 - static_cast<std::int32_t>(ns++);
       }
       cand[nc++] = k;
@@ -1428,24 +1429,22 @@ class ContactForceField {
                                            b.overlapping.get(), b.excess.data(), b.apart.get());
     if constexpr (batched_disc_walls) {
       certified_contact_if_overlapping_batch(std::span(b.wall_jobs.data(), ns),
-                                             b.scalar_geometry.data(), b.scalar_overlapping.get(),
+                                             b.wall_geometry.data(), b.wall_overlapping.get(),
                                              b.wall_excess.data(), b.wall_apart.get());
     }
     const PairSlot* const slots = neighbours_.slots().data();
     for (std::size_t q = 0; q < nc; ++q) {
       const EllipseCandidate& k = cand[q];
       const std::size_t r = static_cast<std::size_t>(k.result >= 0 ? k.result : -1 - k.result);
-      if (k.result >= 0 && b.apart[r]) {  // proved apart: its certificate cached, nothing solved
-        cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0}, b.excess[r]);
+      // proved apart in a batch: its certificate cached, nothing solved (a wall pair solved here
+      // was certified before it became a candidate)
+      const bool job = k.result >= 0;
+      if (job ? b.apart[r] : batched_disc_walls && b.wall_apart[r]) {
+        cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0},
+                          job ? b.excess[r] : b.wall_excess[r]);
         continue;
       }
-      if constexpr (batched_disc_walls) {
-        if (k.result < 0 && b.wall_apart[r]) {
-          cache_certificate(pairs[k.pair], PairSlot{k.a, k.b, 0.0}, b.wall_excess[r]);
-          continue;
-        }
-      }
-      const bool overlapping = k.result >= 0 ? b.overlapping[r] : b.scalar_overlapping[r];
+      const bool overlapping = job ? b.overlapping[r] : b.wall_overlapping[r];
       if (!overlapping) continue;
       PairStart c;  // what add_geometry reads of the PairStart pair_in_reach gave this pair
       c.slot = slots[k.pair];
@@ -1455,7 +1454,7 @@ class ContactForceField {
       c.out = deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
       if constexpr (Recording) c.shift = pair_shift(c.slot);
       add_geometry<Recording>(s, c, Vec2{k.image_x, body_[k.b].centre().y()},
-                              k.result >= 0 ? b.geometry[r] : b.scalar_geometry[r]);
+                              job ? b.geometry[r] : b.wall_geometry[r]);
     }
   }
   /// The EllipseCandidates of the pairs [p0, p1) whose bounding circles overlap and, Cached,

@@ -51,7 +51,7 @@ template <bool Full, bool Certified, class Job>
                                                       bool* overlapping, unsigned char* left,
                                                       double* excess, bool* apart) {
   static_assert(!(Full && Certified));
-  constexpr bool disc_j = std::is_same_v<std::remove_cvref_t<decltype(*jobs[0].sj)>, Disc>;
+  constexpr bool disc_j = std::is_same_v<Job, ContactJob<Ellipse, Disc>>;
   static_assert(!(Full && disc_j));
   using lanes::M;
   using lanes::V;
