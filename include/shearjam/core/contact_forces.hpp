@@ -657,8 +657,8 @@ class ContactForceField {
            bytes(fx_) + bytes(fy_) + bytes(torque_) + bytes(contact_count_) + bytes(body_) +
            bytes(odometer_) + bytes(ranked_theta_) + bytes(ranked_axis_x_) + bytes(ranked_axis_y_) +
            bytes(shapes_) + bytes(sum_) + bytes(block_stats_) + bytes(first_chunk_) +
-           bytes(defer_mask_) + bytes(defer_pairs_) + bytes(defer_buffer_) + bytes(wall_base_) +
-           bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
+           bytes(defer_mask_) + bytes(block_defers_) + bytes(defer_pairs_) + bytes(defer_buffer_) +
+           bytes(wall_base_) + bytes(wall_shapes_) + bytes(visit_poses_) + bytes(recorded_state_) +
            recorded_contacts_bytes() + batch_scratch_.size() * BatchScratch::bytes() +
            reach_scratch_.size() * block_pairs * sizeof(PairStart) +
            disc_scratch_.size() * block_pairs * sizeof(DiscCandidate);
@@ -836,6 +836,7 @@ class ContactForceField {
       chunk_block_[t] = static_cast<std::int32_t>(static_cast<long long>(blocks) * t / threads_);
     first_chunk_.assign(static_cast<std::size_t>(n_), -1);
     defer_mask_.assign(P, 0);
+    block_defers_.assign(static_cast<std::size_t>(blocks), 0);
     defer_pairs_.clear();
     for (int t = 0; t < threads_; ++t) {
       defer_begin_[t] = static_cast<std::int32_t>(defer_pairs_.size());
@@ -852,7 +853,10 @@ class ContactForceField {
           if (first_chunk_[s.b] != t) mask |= 2;
         }
         defer_mask_[p] = mask;
-        if (mask) defer_pairs_.push_back(static_cast<std::int32_t>(p));
+        if (mask) {
+          defer_pairs_.push_back(static_cast<std::int32_t>(p));
+          block_defers_[p / block_pairs] = 1;
+        }
       }
     }
     defer_begin_[threads_] = static_cast<std::int32_t>(defer_pairs_.size());
@@ -1070,10 +1074,12 @@ class ContactForceField {
   }
 
   /// The pair loop over blocks [k0, k1) on thread t. Deferring: contributions flagged in
-  /// defer_mask_ go to defer_buffer_ from index d, in pair order. Recording: each contact is
-  /// also kept in the thread's contact_record_ (a loop of its own, so that the loop without
-  /// recording is the one it was: a run-time test per contact made the disc scene's loop
-  /// slower, measured).
+  /// defer_mask_ go to defer_buffer_ from index d, in pair order; a block with no flagged pair
+  /// (block_defers_: every block of the first chunk, and all but two or three of the second's
+  /// in the disc scene at N = 1e4) runs the loop that does not defer, the same sums without
+  /// reading the masks (docs/performance.md, session 20). Recording: each contact is also kept
+  /// in the thread's contact_record_ (a loop of its own, so that the loop without recording is
+  /// the one it was: a run-time test per contact made the disc scene's loop slower, measured).
   template <bool Deferring, bool Recording>
   void pairs_in_blocks(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
@@ -1084,19 +1090,28 @@ class ContactForceField {
       if constexpr (Recording) s.record = &contact_record_[static_cast<std::size_t>(t)];
       const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
       const std::size_t p1 = std::min(P, p0 + block_pairs);
-      if constexpr (batched_pairs) {
-        batched_block<Deferring, Recording>(p0, p1, d, gather,
-                                            batch_scratch_[static_cast<std::size_t>(t)], s);
-      } else if constexpr (disc_pairs) {
-        disc_block<Deferring, Recording>(p0, p1, d, gather,
-                                         disc_scratch_[static_cast<std::size_t>(t)].data(), s);
-      } else {
-        PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
-        reach_block<Deferring>(
-            p0, p1, d, gather, scratch, s,
-            [&](BlockStats& b, const PairStart& c) { general_pair<Recording>(b, c); });
-      }
+      if (Deferring && block_defers_[static_cast<std::size_t>(k)])
+        pair_block<Deferring, Recording>(p0, p1, d, gather, t, s);
+      else
+        pair_block<false, Recording>(p0, p1, d, gather, t, s);
       block_stats_[static_cast<std::size_t>(k)] = s;
+    }
+  }
+  /// The listed pairs [p0, p1) of one block on thread t, by the shape's loop.
+  template <bool Deferring, bool Recording>
+  [[gnu::always_inline]] void pair_block(std::size_t p0, std::size_t p1, std::int32_t& d,
+                                         bool gather, int t, BlockStats& s) {
+    if constexpr (batched_pairs) {
+      batched_block<Deferring, Recording>(p0, p1, d, gather,
+                                          batch_scratch_[static_cast<std::size_t>(t)], s);
+    } else if constexpr (disc_pairs) {
+      disc_block<Deferring, Recording>(p0, p1, d, gather,
+                                       disc_scratch_[static_cast<std::size_t>(t)].data(), s);
+    } else {
+      PairStart* const scratch = reach_scratch_[static_cast<std::size_t>(t)].data();
+      reach_block<Deferring>(p0, p1, d, gather, scratch, s, [&](BlockStats& b, const PairStart& c) {
+        general_pair<Recording>(b, c);
+      });
     }
   }
 
@@ -1610,6 +1625,7 @@ class ContactForceField {
   std::vector<BlockStats> block_stats_;
   std::vector<std::int32_t> chunk_block_, defer_begin_, first_chunk_, defer_pairs_;
   std::vector<std::uint8_t> defer_mask_;
+  std::vector<std::uint8_t> block_defers_;  // per block: whether any of its pairs defers
   std::vector<Deferred> defer_buffer_;
   std::vector<BatchScratch> batch_scratch_;  // per thread (ellipse particles only)
   // Per thread, a block's pairs within reach (the other shapes' two-pass loop).
