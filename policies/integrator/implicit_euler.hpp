@@ -46,6 +46,7 @@
 #include <cstdint>
 #include <functional>
 #include <policies/integrator/integrator_concept.hpp>
+#include <shearjam/core/bucket_sort.hpp>
 #include <shearjam/core/numerical_error.hpp>
 #include <shearjam/core/vec.hpp>
 #include <shearjam/geometry/contact_geometry.hpp>
@@ -470,20 +471,24 @@ class implicit_euler_stepper {
   struct ContactSet {
     std::vector<std::int64_t> all, strong;
   };
-  static void contact_set(const std::vector<PairStiffness>& c, ContactSet& out) {
+  /// The keys sorted by bucket_sort with i as the bucket (a particle's few contacts each).
+  void contact_set(const std::vector<PairStiffness>& c, ContactSet& out) {
     out.all.clear();
     out.strong.clear();
     double mean = 0.0;
     for (const auto& p : c) mean += p.overlap;
     mean /= std::max<std::size_t>(c.size(), 1);
+    std::int32_t rows = 0;
     for (const auto& p : c) {
       const std::int64_t key =
           (static_cast<std::int64_t>(p.i) << 32) | static_cast<std::uint32_t>(p.j);
       out.all.push_back(key);
       if (p.overlap > 0.01 * mean) out.strong.push_back(key);
+      rows = std::max(rows, p.i + 1);
     }
-    std::sort(out.all.begin(), out.all.end());
-    std::sort(out.strong.begin(), out.strong.end());
+    const auto row = [](std::int64_t key) { return static_cast<std::size_t>(key >> 32); };
+    bucket_sort(out.all, static_cast<std::size_t>(rows), row, key_sort_);
+    bucket_sort(out.strong, static_cast<std::size_t>(rows), row, key_sort_);
   }
   /// How many keys of a (sorted) are not in b (sorted).
   static std::size_t changes(const std::vector<std::int64_t>& a,
@@ -502,6 +507,7 @@ class implicit_euler_stepper {
   std::vector<PairStiffness> scratch_contacts_, scratch_end_;
   bool end_from_scratch_ = false;  // the last step ended on a chord iteration
   ContactSet start_, end_;
+  BucketSortScratch<std::int64_t> key_sort_;
   bool have_velocity_ = false, have_contacts_ = false;
   double known_rate_ = 0.0;
   int last_iterations_ = 0;

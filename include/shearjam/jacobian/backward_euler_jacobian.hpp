@@ -27,6 +27,7 @@
 #include <cstdint>
 #include <iterator>
 #include <memory>
+#include <shearjam/core/bucket_sort.hpp>
 #include <shearjam/core/state.hpp>
 #include <shearjam/jacobian/block_ldlt.hpp>
 #include <shearjam/jacobian/contact_stiffness.hpp>
@@ -241,11 +242,17 @@ class BackwardEulerMatrix {
     for (std::size_t r = 0; r < rows; ++r) pattern_row_[r + 1] += pattern_row_[r];
   }
 
-  /// The touching pairs of the last assembly as a sorted set of (i, j).
+  /// The touching pairs of the last assembly as a sorted set of (i, j) (bucket_sort by i).
   void make_contact_set() {
     contact_set_.clear();
-    for (const PairStiffness& p : contacts_) contact_set_.push_back({p.i, p.j});
-    std::sort(contact_set_.begin(), contact_set_.end());
+    std::int32_t rows = 0;
+    for (const PairStiffness& p : contacts_) {
+      contact_set_.push_back({p.i, p.j});
+      rows = std::max(rows, p.i + 1);
+    }
+    bucket_sort(
+        contact_set_, static_cast<std::size_t>(rows),
+        [](const std::pair<std::int32_t, std::int32_t>& p) { return p.first; }, pair_sort_);
   }
 
   /// Lower-triangle entries of the diagonal blocks, the wall entries and the blocks of the pairs
@@ -352,6 +359,7 @@ class BackwardEulerMatrix {
   std::vector<char> free_, pattern_free_;
   std::vector<PairStiffness> contacts_;
   std::vector<std::pair<std::int32_t, std::int32_t>> contact_set_, pattern_set_, union_set_;
+  BucketSortScratch<std::pair<std::int32_t, std::int32_t>> pair_sort_;
   std::vector<std::size_t> pattern_pair_;  // each contact's pair in pattern_set_
   std::vector<std::size_t> pattern_row_;   // index_pattern_rows
   std::vector<Eigen::Triplet<double, int>> triplets_;
