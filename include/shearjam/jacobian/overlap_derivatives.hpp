@@ -96,33 +96,37 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
   Vector6d fq, fqphi;
   fq << -n.x(), -n.y(), hi.dh, n.x(), n.y(), hj.dh;
   fqphi << -t.x(), -t.y(), hi.d2h, t.x(), t.y(), hj.d2h;
-  Matrix6d fqq = Matrix6d::Zero();
-  fqq(2, 2) = -hi.d2h;
-  fqq(5, 5) = -hj.d2h;
+  // f_qq: -h_i'' and -h_j'' on the angle diagonals, else 0
+  const auto fqq_diagonal = [&](int a, int b) {
+    return a != b ? 0.0 : a == 2 ? -hi.d2h : a == 5 ? -hj.d2h : 0.0;
+  };
   const double fphi = t.dot(r) - hi.dh - hj.dh;
   const double fphiphi = -n.dot(r) - hi.d2h - hj.d2h;
 
-  Vector6d ds;
-  Matrix6d d2s;
   if (lock_i || lock_j) {
+    Matrix6d fqq = Matrix6d::Zero();
+    fqq(2, 2) = -hi.d2h;
+    fqq(5, 5) = -hj.d2h;
     Vector6d e = Vector6d::Zero();
     e(lock_i ? 2 : 5) = 1.0;
-    ds = fq + fphi * e;
-    d2s = fqq + fqphi * e.transpose() + e * fqphi.transpose() + fphiphi * e * e.transpose();
-  } else {
-    if (!(fphiphi < 0.0))
-      throw ContactGeometryError(
-          "overlap_derivatives: the common normal is not a strict maximum (f'' = " +
-          std::to_string(fphiphi) + "): no second derivative");
-    ds = fq;
-    // -f_qphi f_phiq / f_phiphi = v v^T with v = f_qphi / sqrt(-f_phiphi): exactly symmetric,
-    // and one division per contact instead of 36.
-    const Vector6d v = fqphi * (1.0 / std::sqrt(-fphiphi));
-    d2s = fqq + v * v.transpose();
+    const Vector6d ds = fq + fphi * e;
+    const Matrix6d d2s =
+        fqq + fqphi * e.transpose() + e * fqphi.transpose() + fphiphi * e * e.transpose();
+    return OverlapDerivatives{-ds, -d2s};
   }
-  OverlapDerivatives d;
-  d.gradient = -ds;
-  d.hessian = -d2s;
+  if (!(fphiphi < 0.0))
+    throw ContactGeometryError(
+        "overlap_derivatives: the common normal is not a strict maximum (f'' = " +
+        std::to_string(fphiphi) + "): no second derivative");
+  // -f_qphi f_phiq / f_phiphi = v v^T with v = f_qphi / sqrt(-f_phiphi): exactly symmetric,
+  // and one division per contact instead of 36. The result is -(f_q) and -(f_qq + v v^T),
+  // written entry by entry with the same operations (0.0 + v_a v_b off the two angle diagonals:
+  // the sum with f_qq's zero, which turns a -0 into +0), without the zeroed 6 x 6 temporaries
+  // (their clearing was a tenth of this function's time in the paper scene's profile).
+  const Vector6d v = fqphi * (1.0 / std::sqrt(-fphiphi));
+  OverlapDerivatives d{-fq, Matrix6d{}};
+  for (int b = 0; b < 6; ++b)
+    for (int a = 0; a < 6; ++a) d.hessian(a, b) = -(fqq_diagonal(a, b) + v(a) * v(b));
   return d;
 }
 
