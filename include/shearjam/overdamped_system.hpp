@@ -240,11 +240,12 @@ class OverdampedSystem {
       if (!(g.signed_distance < 0.0)) return;
       const Shape& shape_i = particles_.shape[pair.i];
       const OverlapDerivatives d = overlap_derivatives(shape_i, pose_i, shape_j, pose_j, g);
-      // built in its place (a default PairStiffness first zeroes its 6 x 6 K, then is copied)
-      out.push_back(
-          PairStiffness{pair_dofs(pair.i, pair.j),
-                        shearjam::contact_stiffness(law, -g.signed_distance, d, geometric), pair.i,
-                        pair.j, -g.signed_distance});
+      PairStiffness& p = out.emplace_back();  // filled in its place (PairStiffness())
+      p.dof = pair_dofs(pair.i, pair.j);
+      contact_stiffness_into(law, -g.signed_distance, d, geometric, p.K);
+      p.i = pair.i;
+      p.j = pair.j;
+      p.overlap = -g.signed_distance;
     };
     if (forces_.visit_recorded_contacts(
             x, [&](const NeighbourPair& pair, const Pose& pose_i, const Pose& pose_j,

@@ -16,12 +16,20 @@
 
 namespace shearjam {
 
-/// K of one contact at overlap delta > 0; geometric = false drops the f hess(delta) term.
+/// K of one contact at overlap delta > 0 into K (a host's storage); geometric = false drops the
+/// f hess(delta) term.
+template <ContactLawPolicy Law>
+void contact_stiffness_into(const Law& law, double delta, const OverlapDerivatives& d,
+                            bool geometric, Matrix6d& K) {
+  K.noalias() = law.stiffness(delta) * d.gradient * d.gradient.transpose();
+  if (geometric) K += law.force(delta) * d.hessian;
+}
+/// The same, returned.
 template <ContactLawPolicy Law>
 Matrix6d contact_stiffness(const Law& law, double delta, const OverlapDerivatives& d,
                            bool geometric = true) {
-  Matrix6d K = law.stiffness(delta) * d.gradient * d.gradient.transpose();
-  if (geometric) K += law.force(delta) * d.hessian;
+  Matrix6d K;
+  contact_stiffness_into(law, delta, d, geometric, K);
   return K;
 }
 
@@ -37,9 +45,12 @@ Vector6d contact_generalized_force(const Law& law, double delta, const OverlapDe
 /// (particle count + wall index).
 struct PairStiffness {
   std::array<std::int32_t, 6> dof{-1, -1, -1, -1, -1, -1};
-  Matrix6d K = Matrix6d::Zero();
+  Matrix6d K;  // set by its producer (OverdampedSystem::contact_stiffness), not zeroed first
   std::int32_t i = 0, j = 0;
   double overlap = 0.0;
+  /// K left as it is: a host fills it in its place in a vector (out.emplace_back()), without
+  /// the clear and the copy of 36 doubles per contact that a value-initialised one would cost.
+  PairStiffness() {}
 };
 
 }  // namespace shearjam

@@ -45,10 +45,12 @@ namespace shearjam {
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-/// d delta / dq and d2 delta / dq2 of one pair (q as in the file comment).
+/// d delta / dq and d2 delta / dq2 of one pair (q as in the file comment), as
+/// overlap_derivatives() fills them (not zeroed before: a clear of 42 doubles per contact, and
+/// then a copy, had cost a tenth of that function's time in the paper scene's profile).
 struct OverlapDerivatives {
-  Vector6d gradient = Vector6d::Zero();
-  Matrix6d hessian = Matrix6d::Zero();
+  Vector6d gradient;
+  Matrix6d hessian;
 };
 
 namespace detail {
@@ -103,6 +105,7 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
   const double fphi = t.dot(r) - hi.dh - hj.dh;
   const double fphiphi = -n.dot(r) - hi.d2h - hj.d2h;
 
+  OverlapDerivatives d;  // the one result of both branches (returned in place)
   if (lock_i || lock_j) {
     Matrix6d fqq = Matrix6d::Zero();
     fqq(2, 2) = -hi.d2h;
@@ -112,7 +115,9 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
     const Vector6d ds = fq + fphi * e;
     const Matrix6d d2s =
         fqq + fqphi * e.transpose() + e * fqphi.transpose() + fphiphi * e * e.transpose();
-    return OverlapDerivatives{-ds, -d2s};
+    d.gradient = -ds;
+    d.hessian = -d2s;
+    return d;
   }
   if (!(fphiphi < 0.0))
     throw ContactGeometryError(
@@ -122,9 +127,9 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
   // and one division per contact instead of 36. The result is -(f_q) and -(f_qq + v v^T),
   // written entry by entry with the same operations (0.0 + v_a v_b off the two angle diagonals:
   // the sum with f_qq's zero, which turns a -0 into +0), without the zeroed 6 x 6 temporaries
-  // (their clearing was a tenth of this function's time in the paper scene's profile).
+  // (OverlapDerivatives).
   const Vector6d v = fqphi * (1.0 / std::sqrt(-fphiphi));
-  OverlapDerivatives d{-fq, Matrix6d{}};
+  d.gradient = -fq;
   for (int b = 0; b < 6; ++b)
     for (int a = 0; a < 6; ++a) d.hessian(a, b) = -(fqq_diagonal(a, b) + v(a) * v(b));
   return d;
