@@ -1420,7 +1420,14 @@ class ContactForceField {
     if (!gather) {
       for (std::size_t p = p0; p < p1; ++p) {
         PairStart c;
-        if (!pair_in_reach<Deferring>(p, d, c) || cached_apart(pairs[p], c.slot)) continue;
+        // The cached certificate first where nothing defers (it reads the pair and two
+        // odometers, not the bodies: a third of the listed pairs then costs no body record;
+        // docs/performance.md, session 20); else the reach first, which takes the pair's
+        // deferred slot whatever the certificate says.
+        if (Deferring ? !pair_in_reach<Deferring>(p, d, c) || cached_apart(pairs[p], c.slot)
+                      : cached_apart(pairs[p], neighbours_.slots()[p]) ||
+                            !pair_in_reach<Deferring>(p, d, c))
+          continue;
         const Pose pose_b = image_pose(c);
         const std::int32_t deferred =
             Deferring && c.out ? static_cast<std::int32_t>(c.out - defer_buffer_.data()) : -1;
