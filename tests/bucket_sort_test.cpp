@@ -37,13 +37,13 @@ class BucketSort : public ::testing::Test {};
 using KeyTypes = ::testing::Types<std::int64_t, IndexPair>;
 TYPED_TEST_SUITE(BucketSort, KeyTypes);
 
-/// bucket_sort's result against std::sort's for v (buckets: one more than the largest i).
+/// bucket_sort's result against std::sort's for v.
 template <class T>
-void expect_sorted_as_std_sort(std::vector<T> v, std::size_t buckets, BucketSortScratch<T>& s) {
+void expect_sorted_as_std_sort(std::vector<T> v, BucketSortScratch<T>& s) {
   std::vector<T> oracle = v;
   std::sort(oracle.begin(), oracle.end());
   bucket_sort(
-      v, buckets, [](const T& x) { return Keys<T>::bucket(x); }, s);
+      v, [](const T& x) { return Keys<T>::bucket(x); }, s);
   EXPECT_EQ(v, oracle);
 }
 
@@ -61,7 +61,7 @@ TYPED_TEST(BucketSort, GivesTheSequenceOfStdSort) {
       v.push_back(Keys<T>::make(i, j));
       if (rng() % 8 == 0) v.push_back(v.back());  // a repeat
     }
-    expect_sorted_as_std_sort(v, static_cast<std::size_t>(particles), scratch);
+    expect_sorted_as_std_sort(v, scratch);
   }
 }
 
@@ -75,16 +75,16 @@ TYPED_TEST(BucketSort, SortsALongBucketAndLeavesEmptyOnesEmpty) {
   for (int k = 0; k < 33; ++k)  // particle 9: exactly one more than the insertion limit
     v.push_back(Keys<T>::make(9, 40 - k));
   std::shuffle(v.begin(), v.end(), rng);
-  expect_sorted_as_std_sort(v, 10, scratch);
+  expect_sorted_as_std_sort(v, scratch);
 }
 
 TYPED_TEST(BucketSort, SortsNoneOneAndTwoValues) {
   using T = TypeParam;
   BucketSortScratch<T> scratch;
-  expect_sorted_as_std_sort(std::vector<T>{}, 0, scratch);
-  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9)}, 5, scratch);
-  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9), Keys<T>::make(4, 5)}, 5, scratch);
-  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9), Keys<T>::make(0, 5)}, 5, scratch);
+  expect_sorted_as_std_sort(std::vector<T>{}, scratch);
+  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9)}, scratch);
+  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9), Keys<T>::make(4, 5)}, scratch);
+  expect_sorted_as_std_sort(std::vector<T>{Keys<T>::make(4, 9), Keys<T>::make(0, 5)}, scratch);
 }
 
 }  // namespace

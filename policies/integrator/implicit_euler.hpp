@@ -478,17 +478,15 @@ class implicit_euler_stepper {
     double mean = 0.0;
     for (const auto& p : c) mean += p.overlap;
     mean /= std::max<std::size_t>(c.size(), 1);
-    std::int32_t rows = 0;
     for (const auto& p : c) {
       const std::int64_t key =
           (static_cast<std::int64_t>(p.i) << 32) | static_cast<std::uint32_t>(p.j);
       out.all.push_back(key);
       if (p.overlap > 0.01 * mean) out.strong.push_back(key);
-      rows = std::max(rows, p.i + 1);
     }
     const auto row = [](std::int64_t key) { return static_cast<std::size_t>(key >> 32); };
-    bucket_sort(out.all, static_cast<std::size_t>(rows), row, key_sort_);
-    bucket_sort(out.strong, static_cast<std::size_t>(rows), row, key_sort_);
+    bucket_sort(out.all, row, key_sort_);
+    bucket_sort(out.strong, row, key_sort_);
   }
   /// How many keys of a (sorted) are not in b (sorted).
   static std::size_t changes(const std::vector<std::int64_t>& a,

@@ -19,16 +19,21 @@ struct BucketSortScratch {
 };
 
 /// Sorts v ascending by operator< (std::sort's result: equal values are interchangeable), given
-/// bucket(x) in [0, buckets) that never decreases along that order (x < y implies
-/// bucket(x) <= bucket(y)). A bucket of more than 32 values is sorted by std::sort.
+/// bucket(x) >= 0 that never decreases along that order (x < y implies bucket(x) <= bucket(y));
+/// the buckets run up to the largest bucket(x) (a particle index: as many as the particles).
+/// A bucket of more than 32 values is sorted by std::sort.
 template <class T, class Bucket>
-void bucket_sort(std::vector<T>& v, std::size_t buckets, Bucket&& bucket,
-                 BucketSortScratch<T>& scratch) {
+void bucket_sort(std::vector<T>& v, Bucket&& bucket, BucketSortScratch<T>& scratch) {
   const std::size_t n = v.size();
   if (n < 2) return;
   std::vector<std::size_t>& start = scratch.start;
-  start.assign(buckets + 1, 0);
-  for (const T& x : v) ++start[static_cast<std::size_t>(bucket(x)) + 1];
+  start.assign(1, 0);  // start[b + 1]: the count of bucket b, grown to the largest bucket
+  for (const T& x : v) {
+    const auto b = static_cast<std::size_t>(bucket(x));
+    if (b + 1 >= start.size()) start.resize(b + 2, 0);
+    ++start[b + 1];
+  }
+  const std::size_t buckets = start.size() - 1;
   for (std::size_t b = 0; b < buckets; ++b) start[b + 1] += start[b];
   scratch.out.resize(n);
   T* const out = scratch.out.data();

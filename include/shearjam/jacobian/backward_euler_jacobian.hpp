@@ -245,14 +245,10 @@ class BackwardEulerMatrix {
   /// The touching pairs of the last assembly as a sorted set of (i, j) (bucket_sort by i).
   void make_contact_set() {
     contact_set_.clear();
-    std::int32_t rows = 0;
-    for (const PairStiffness& p : contacts_) {
-      contact_set_.push_back({p.i, p.j});
-      rows = std::max(rows, p.i + 1);
-    }
+    for (const PairStiffness& p : contacts_) contact_set_.push_back({p.i, p.j});
     bucket_sort(
-        contact_set_, static_cast<std::size_t>(rows),
-        [](const std::pair<std::int32_t, std::int32_t>& p) { return p.first; }, pair_sort_);
+        contact_set_, [](const std::pair<std::int32_t, std::int32_t>& p) { return p.first; },
+        pair_sort_);
   }
 
   /// Lower-triangle entries of the diagonal blocks, the wall entries and the blocks of the pairs

@@ -107,9 +107,8 @@ OverlapDerivatives overlap_derivatives(const SI& si, const Pose& pose_i, const S
 
   OverlapDerivatives d;  // the one result of both branches (returned in place)
   if (lock_i || lock_j) {
-    Matrix6d fqq = Matrix6d::Zero();
-    fqq(2, 2) = -hi.d2h;
-    fqq(5, 5) = -hj.d2h;
+    const Matrix6d fqq = Matrix6d::NullaryExpr(
+        [&](Eigen::Index a, Eigen::Index b) { return fqq_diagonal(int(a), int(b)); });
     Vector6d e = Vector6d::Zero();
     e(lock_i ? 2 : 5) = 1.0;
     const Vector6d ds = fq + fphi * e;
