@@ -75,8 +75,9 @@ PairSetOf<SJ> near_contact_pairs(std::size_t count, std::uint64_t seed, double d
   return set;
 }
 
-/// Warm starts as a host has them: most from the previous step of a slowly moving pair, and a
-/// share of the cases the fast path must refuse (none, unnormalised by round-off, far off).
+/// Warm starts as a host has them: most from the previous step of a slowly moving pair, a share
+/// unnormalised by round-off (renormalised on the fast path), and a share of the cases the fast
+/// path must refuse (none, too far from unit, far off).
 template <class SJ>
 std::vector<WarmStart> host_like_warm_starts(const PairSetOf<SJ>& set, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -90,8 +91,10 @@ std::vector<WarmStart> host_like_warm_starts(const PairSetOf<SJ>& set, std::uint
     moved.set_theta(moved.theta + 1e-4 * (U(rng) - 0.5));
     contact(set.si[p], set.pi[p], set.sj[p], moved, &warm[p]);
     if (kind < 0.10) {
-      warm[p].nx *= 1.0 + 1e-12;  // |n|^2 - 1 = 2e-12: renormalised by the scalar path
-    } else if (kind < 0.15) {
+      warm[p].nx *= 1.0 + 1e-12;  // |n|^2 - 1 up to 2e-12: renormalised on the fast path
+    } else if (kind < 0.12) {
+      warm[p].nx *= 1.0 + 1e-6;  // |n|^2 - 1 up to 2e-6, beyond 1e-8: the general path
+    } else if (kind < 0.17) {
       const Vec2 n = Vec2{-warm[p].ny, warm[p].nx};  // 90 degrees off: the general path
       warm[p].store(n);
     }
@@ -279,7 +282,8 @@ TEST(EllipsePairBatch, CertifiedDiscBatchIsTheReversedScalarCallBitForBit) {
 TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToTheScalarCall) {
   // White box: the groups themselves. Pairs with a warm start from the previous step must be
   // settled in the lanes (else the batch would be the scalar loop, and the two tests above
-  // would not test the lanes); pairs without a warm start, or one 90 degrees off, must not be.
+  // would not test the lanes), those renormalised on the fast path included; pairs without a
+  // warm start, or with one too far from unit or 90 degrees off, must not be.
   const PairSet set = near_contact_pairs(1024, 31);
   std::vector<WarmStart> warm = host_like_warm_starts(set, 32);
   const std::vector<WarmStart> warm0 = warm;
@@ -295,11 +299,11 @@ TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToThe
     ASSERT_EQ(
         detail::ellipse_pair_groups<true>(jobs.data(), 1024, out.data(), flag.get(), left.data()),
         1024u);
-    long settled = 0, eligible = 0;
+    long settled = 0, eligible = 0, renormalised = 0, renormalised_settled = 0;
     for (std::size_t p = 0; p < 1024; ++p) {
       const bool to_scalar = left[p];
-      const bool refused = !warm0[p].valid || std::abs(warm0[p].nx * warm0[p].nx +
-                                                       warm0[p].ny * warm0[p].ny - 1.0) > 1e-15;
+      const double off_unit = std::abs(warm0[p].nx * warm0[p].nx + warm0[p].ny * warm0[p].ny - 1.0);
+      const bool refused = !warm0[p].valid || off_unit > 1e-8;
       if (refused) {
         EXPECT_TRUE(to_scalar) << "pair " << p;
         EXPECT_TRUE(same_bits(warm[p], warm0[p])) << "a lane left to the scalar call is untouched";
@@ -313,11 +317,16 @@ TEST(EllipsePairBatch, TheLanesSettleTheHostLikePairsAndLeaveTheRefusedOnesToThe
         continue;
       }
       ++eligible;
+      renormalised += off_unit > 1e-15;
       if (to_scalar) continue;
       ++settled;
+      renormalised_settled += off_unit > 1e-15;
       EXPECT_TRUE(same_bits(out[p], g)) << "pair " << p;
+      EXPECT_TRUE(same_bits(warm[p], w)) << "pair " << p;
     }
     EXPECT_GT(settled, 9 * eligible / 10) << "isa " << int(isa);
+    EXPECT_GT(renormalised, 20) << "isa " << int(isa);
+    EXPECT_GT(renormalised_settled, 9 * renormalised / 10) << "isa " << int(isa);
   }
 }
 
@@ -364,7 +373,7 @@ TEST(EllipsePairBatch, TheLanesSettleTheHostLikeDiscPairs) {
         EXPECT_TRUE(same_overlap_bits(out[p], g)) << "pair " << p;
       }
     }
-    // a tenth of the warm starts are refused on purpose (unnormalised, or 90 degrees off)
+    // 7 % of the warm starts are refused on purpose (too far from unit, or 90 degrees off)
     EXPECT_GT(settled + proved, 8 * warm_started / 10) << "isa " << int(isa);
     EXPECT_GT(settled, warm_started / 3) << "isa " << int(isa);
   }

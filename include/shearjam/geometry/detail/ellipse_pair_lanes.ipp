@@ -13,10 +13,12 @@
 // -ffp-contract=off, so no multiply and add is fused into an FMA (avx512f makes FMA available),
 // and sqrt and division are correctly rounded on every set; so an accepted lane's results are the
 // scalar call's to the last bit. The scalar code's early exits become a lane mask `ok`: a lane
-// that fails any of them (no or unnormalised warm start, f not concave, a step the a-posteriori
-// bound does not prove, an uncertified optimum, a non-finite result) is left untouched and marked
-// in left[], and the caller makes the scalar call for it, which then takes the same branches as it
-// would have without the batch.
+// that fails any of them (no warm start, one that |n|^2 puts more than 1e-8 from unit, f not
+// concave, a step the a-posteriori bound does not prove, an uncertified optimum, a non-finite
+// result) is left untouched and marked in left[], and the caller makes the scalar call for it,
+// which then takes the same branches as it would have without the batch. The scalar code's
+// branches that stay on the fast path (the warm normal renormalised, the second stage) are
+// evaluated for the whole group when any lane takes them, and blended into the lanes that do.
 //
 // core/lane_isa.hpp provides namespace lanes (W: lanes per group, V: W doubles, M: their lane
 // mask, sqrt_into(x, out)) for each instruction set. |x|, std::min and std::max are
@@ -216,8 +218,43 @@ template <bool Full, bool Certified, class Job>
     }
   }
 
-  // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15 (else the scalar call)
-  M ok = valid & (SHEARJAM_LANES_ABS((nx * nx + ny * ny) - 1.0) <= 1e-15) & ~proven_apart;
+  // lanes `to` take the stage evaluated at (mx, my) in place of the first
+  auto take = [&](const M& to, const V& mx, const V& my, const Stage& from)
+      __attribute__((always_inline)) {
+    nx = to ? mx : nx;
+    ny = to ? my : ny;
+    for (auto [a, b] : {std::pair{&st.si, &from.si}, std::pair{&st.sj, &from.sj}}) {
+      a->h = to ? b->h : a->h;
+      a->h1 = to ? b->h1 : a->h1;
+      a->h2 = to ? b->h2 : a->h2;
+      a->h3 = to ? b->h3 : a->h3;
+    }
+    st.f = to ? from.f : st.f;
+    st.f1 = to ? from.f1 : st.f1;
+    st.f2 = to ? from.f2 : st.f2;
+    st.f3 = to ? from.f3 : st.f3;
+    st.d = to ? from.d : st.d;
+    st.e_f = to ? from.e_f : st.e_f;
+    st.concave = to ? from.concave : st.concave;
+    st.accepted = to ? from.accepted : st.accepted;
+  };
+
+  // ---- try_warm: the stored normal as it is when |n|^2 = 1 to 1e-15; within 1e-8, made unit
+  // again by unit_warm_normal's Newton step and evaluated there (the first stage's values went to
+  // the certificate only); else the scalar call
+  M ok;
+  {
+    const V sq = nx * nx + ny * ny, dev = SHEARJAM_LANES_ABS(sq - 1.0);
+    const M unit = dev <= 1e-15;
+    ok = valid & unit & ~proven_apart;
+    const M renormalise = valid & ~unit & (dev <= 1e-8) & ~proven_apart;
+    if (!no_lane(renormalise)) {
+      const V scale = 0.5 * (3.0 - sq);
+      const V mx = scale * nx, my = scale * ny;
+      take(renormalise, mx, my, stage(mx, my));
+      ok |= renormalise;
+    }
+  }
   // the second stage where the first step was not proven but is below 1e-2 and f concave
   const M second = ok & st.concave & ~st.accepted & (SHEARJAM_LANES_ABS(st.d) < max_d);
   ok &= st.accepted;
@@ -225,21 +262,9 @@ template <bool Full, bool Certified, class Job>
     V mx = nx, my = ny;
     rotate(mx, my, st.d);
     const Stage nd = stage(mx, my);
-    nx = second ? mx : nx;
-    ny = second ? my : ny;
-    for (auto [to, from] : {std::pair{&st.si, &nd.si}, std::pair{&st.sj, &nd.sj}}) {
-      to->h = second ? from->h : to->h;
-      to->h1 = second ? from->h1 : to->h1;
-      to->h2 = second ? from->h2 : to->h2;
-      to->h3 = second ? from->h3 : to->h3;
-    }
-    st.f = second ? nd.f : st.f;
-    st.f1 = second ? nd.f1 : st.f1;
-    st.f2 = second ? nd.f2 : st.f2;
-    st.f3 = second ? nd.f3 : st.f3;
-    st.d = second ? nd.d : st.d;
-    st.e_f = second ? nd.e_f : st.e_f;
-    ok |= second & nd.accepted;
+    const M accepted = nd.accepted;
+    take(second, mx, my, nd);
+    ok |= second & accepted;
   }
   if (no_lane(ok)) {
     for (int k = 0; k < W; ++k) {
@@ -293,7 +318,7 @@ template <bool Full, bool Certified, class Job>
     }
     WarmStart& warm = *jobs[k].warm;
     const double sign = disc_j ? -1.0 : 1.0;  // flip_warm and swapped(): exact
-    warm.nx = sign * nx[k];                  // WarmStart::store(g.normal)
+    warm.nx = sign * nx[k];                   // WarmStart::store(g.normal)
     warm.ny = sign * ny[k];
     warm.valid = true;
     warm.apart_until = WarmStart::nothing_cached;
