@@ -211,6 +211,12 @@ class ContactForceField {
   static constexpr bool support_filtered = Shape::has_orientation;
   /// Pairs per block of the statistics sums (fixed: the sums must not depend on the threads).
   static constexpr std::size_t block_pairs = 256;
+  /// Ellipses: blocks per batch of the contact lanes (batched_block), within one thread's chunk.
+  /// Four, so that a batch's padded last groups (one each for the ellipse pairs and the disc
+  /// walls: their lanes wasted, their jobs copied) come a quarter as often, with the same sums
+  /// as one block per batch (docs/performance.md, session 21).
+  static constexpr std::int32_t batch_blocks = 4;
+  static constexpr std::size_t batch_pairs = batch_blocks * block_pairs;
 
   ContactForceField(const std::vector<Shape>& shapes, Boundary boundary, Law law, double skin,
                     double margin = 0.0, int threads = 1)
@@ -1085,6 +1091,27 @@ class ContactForceField {
     auto& pairs = neighbours_.pairs();
     const std::size_t P = pairs.size();
     const bool gather = static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
+    if constexpr (batched_pairs) {
+      for (std::int32_t k = k0; k < k1; k += batch_blocks) {
+        const std::int32_t k_end = std::min(k1, k + batch_blocks);
+        BlockStats s[batch_blocks];
+        bool defers = false;
+        for (std::int32_t m = k; m < k_end; ++m) {
+          if constexpr (Recording) s[m - k].record = &contact_record_[static_cast<std::size_t>(t)];
+          defers |= Deferring && block_defers_[static_cast<std::size_t>(m)];
+        }
+        const std::size_t p0 = static_cast<std::size_t>(k) * block_pairs;
+        const std::size_t p1 = std::min(P, static_cast<std::size_t>(k_end) * block_pairs);
+        BatchScratch& scratch = batch_scratch_[static_cast<std::size_t>(t)];
+        if (defers)
+          batched_block<Deferring, Recording>(p0, p1, d, gather, scratch, s);
+        else
+          batched_block<false, Recording>(p0, p1, d, gather, scratch, s);
+        for (std::int32_t m = k; m < k_end; ++m)
+          block_stats_[static_cast<std::size_t>(m)] = s[m - k];
+      }
+      return;
+    }
     for (std::int32_t k = k0; k < k1; ++k) {
       BlockStats s;
       if constexpr (Recording) s.record = &contact_record_[static_cast<std::size_t>(t)];
@@ -1101,10 +1128,7 @@ class ContactForceField {
   template <bool Deferring, bool Recording>
   [[gnu::always_inline]] void pair_block(std::size_t p0, std::size_t p1, std::int32_t& d,
                                          bool gather, int t, BlockStats& s) {
-    if constexpr (batched_pairs) {
-      batched_block<Deferring, Recording>(p0, p1, d, gather,
-                                          batch_scratch_[static_cast<std::size_t>(t)], s);
-    } else if constexpr (disc_pairs) {
+    if constexpr (disc_pairs) {
       disc_block<Deferring, Recording>(p0, p1, d, gather,
                                        disc_scratch_[static_cast<std::size_t>(t)].data(), s);
     } else {
@@ -1360,35 +1384,36 @@ class ContactForceField {
     std::vector<double> excess;  // the jobs' certificates (certified_contact_if_overlapping_batch)
     std::unique_ptr<bool[]> overlapping, wall_overlapping, apart;
     BatchScratch()
-        : candidates(block_pairs),
-          jobs(block_pairs),
-          wall_jobs(batched_disc_walls ? block_pairs : 0),
-          wall_excess(batched_disc_walls ? block_pairs : 0),
-          wall_apart(batched_disc_walls ? new bool[block_pairs] : nullptr),
-          geometry(block_pairs),
-          wall_geometry(block_pairs),
-          excess(block_pairs),
-          overlapping(new bool[block_pairs]),
-          wall_overlapping(new bool[block_pairs]),
-          apart(new bool[block_pairs]) {}
+        : candidates(batch_pairs),
+          jobs(batch_pairs),
+          wall_jobs(batched_disc_walls ? batch_pairs : 0),
+          wall_excess(batched_disc_walls ? batch_pairs : 0),
+          wall_apart(batched_disc_walls ? new bool[batch_pairs] : nullptr),
+          geometry(batch_pairs),
+          wall_geometry(batch_pairs),
+          excess(batch_pairs),
+          overlapping(new bool[batch_pairs]),
+          wall_overlapping(new bool[batch_pairs]),
+          apart(new bool[batch_pairs]) {}
     BatchScratch(const BatchScratch&) : BatchScratch() {}
     BatchScratch& operator=(const BatchScratch&) { return *this; }
     static constexpr std::size_t bytes() {
-      return block_pairs * (sizeof(EllipseCandidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
+      return batch_pairs * (sizeof(EllipseCandidate) + sizeof(ContactJob<Ellipse, Ellipse>) +
                             2 * sizeof(ContactGeometry) + sizeof(double) + 3 * sizeof(bool)) +
-             (batched_disc_walls ? block_pairs * (sizeof(ContactJob<Ellipse, Disc>) +
+             (batched_disc_walls ? batch_pairs * (sizeof(ContactJob<Ellipse, Disc>) +
                                                   sizeof(double) + sizeof(bool))
                                  : 0);
     }
   };
-  /// A block's ellipse pairs [p0, p1): the candidates (bounding circles overlap, not certified
+  /// The ellipse pairs [p0, p1) of up to batch_blocks blocks (p0 a block's first pair, stats
+  /// their statistics in block order): the candidates (bounding circles overlap, not certified
   /// apart) in pair order, the ellipse-ellipse ones evaluated in one batch, those with disc walls
   /// in another, the others (walls of another shape) by the scalar call, then every overlapping
-  /// candidate added in pair order.
+  /// candidate added in pair order, to its own block's statistics.
   /// gather: the candidates are picked without a branch on the two tests (as in reach_block).
   template <bool Deferring, bool Recording>
   void batched_block(std::size_t p0, std::size_t p1, std::int32_t& d, bool gather, BatchScratch& b,
-                     BlockStats& s) {
+                     BlockStats* stats) {
     auto& pairs = neighbours_.pairs();
     EllipseCandidate* const cand = b.candidates.data();
     std::size_t nc = 0, nj = 0, ns = 0;
@@ -1475,7 +1500,8 @@ class ContactForceField {
       c.mask = deferred ? defer_mask_[k.pair] : 0;
       c.out = deferred ? &defer_buffer_[static_cast<std::size_t>(k.deferred)] : nullptr;
       if constexpr (Recording) c.shift = pair_shift(c.slot);
-      add_geometry<Recording>(s, c, Vec2{k.image_x, body_[k.b].centre().y()},
+      add_geometry<Recording>(stats[(k.pair - p0) / block_pairs], c,
+                              Vec2{k.image_x, body_[k.b].centre().y()},
                               job ? b.geometry[r] : b.wall_geometry[r]);
     }
   }
