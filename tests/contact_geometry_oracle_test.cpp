@@ -488,6 +488,22 @@ TYPED_TEST(ContactGeometryOracle, OverlapOnlyCallsGiveTheFullContactAndWarmStart
 
 // ---- warm starts -------------------------------------------------------------------------------
 
+TEST(WarmStartStore, StoreUnitMakesANearlyUnitNormalUnitTo1e15) {
+  // One Newton step on |n|^2 = 1 leaves 3/4 e^2 of an error e in |n|^2, plus round-off: normals
+  // off unit by up to 1e-8 (as far as the warm paths renormalise) come back within 1e-15.
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (int k = 0; k < 100000; ++k) {
+    const double e = (2.0 * U(rng) - 1.0) * std::pow(10.0, -8.0 - 8.0 * U(rng));
+    const Vec2 n = std::sqrt(1.0 + e) * unit(2.0 * pi * U(rng));
+    WarmStart w;
+    w.store_unit(n);
+    ASSERT_TRUE(w.valid);
+    ASSERT_LE(std::abs(w.normal().squaredNorm() - 1.0), 1e-15) << "e " << e;
+    ASSERT_LE((w.normal() - n).norm(), 1e-8) << "e " << e;  // n only rescaled
+  }
+}
+
 TYPED_TEST(ContactGeometryOracle, WarmStartedCallsMatchColdCallsAlongSlowTrajectories) {
   using Cf = typename TestFixture::C;
   for (int traj = 0; traj < 100; ++traj) {
@@ -504,7 +520,14 @@ TYPED_TEST(ContactGeometryOracle, WarmStartedCallsMatchColdCallsAlongSlowTraject
       const ContactGeometry gw = this->solve(c, &warm);
       const ContactGeometry gc = this->solve(c);
       ASSERT_TRUE(warm.valid);
-      ASSERT_TRUE(warm.normal() == gw.normal);
+      // the warm start holds the returned normal or (the common-normal pairs) that normal made
+      // unit again by WarmStart::store_unit; either way unit to 1e-15, so that the next call's
+      // fast path takes it as it is
+      WarmStart unit;
+      unit.store_unit(gw.normal);
+      ASSERT_TRUE(warm.normal() == gw.normal || warm.normal() == unit.normal());
+      ASSERT_LE(std::abs(warm.normal().squaredNorm() - 1.0), 1e-15)
+          << "trajectory " << traj << " step " << step;
       ASSERT_NEAR(gw.signed_distance, gc.signed_distance, 1e-12 * c.lmax());
       ASSERT_LT(angle_diff(angle_of(gw), angle_of(gc)), 1e-9)
           << "trajectory " << traj << " step " << step;

@@ -688,7 +688,7 @@ ContactGeometry common_normal_contact(const SI& si, const Pose& pi_, const SJ& s
   typename CommonNormal<MI, MJ>::Eval e;
   if (!solver.try_warm(warm, e)) e = common_normal_optimum(si, pi_, sj, pj_, warm);
   const ContactGeometry g = solver.finish(e, pi_, pj_);
-  if (warm) warm->store(g.normal);
+  if (warm) warm->store_unit(g.normal);
   return g;
 }
 
@@ -703,11 +703,11 @@ bool common_normal_contact_if_overlapping(const SI& si, const Pose& pi_, const S
   typename CommonNormal<MI, MJ>::Eval e;
   if (!solver.try_warm(warm, e)) e = common_normal_optimum(si, pi_, sj, pj_, warm);
   if (e.f >= 0.0) {
-    if (warm) warm->store(e.n);
+    if (warm) warm->store_unit(e.n);
     return false;
   }
   g = solver.finish(e, pi_, pj_);
-  if (warm) warm->store(g.normal);
+  if (warm) warm->store_unit(g.normal);
   return true;
 }
 

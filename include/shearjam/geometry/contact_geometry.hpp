@@ -58,6 +58,10 @@ struct WarmStart {
     valid = true;
     apart_until = nothing_cached;
   }
+  /// store() of n made unit again by one Newton step on |n|^2 = 1 (no sqrt; an error e in |n|
+  /// becomes O(e^2)), so that round-off in |n| does not build up over the calls that turn the
+  /// stored normal: the warm paths then find it unit to 1e-15 and take it as it is.
+  void store_unit(const Vec2& n) { store((0.5 * (3.0 - n.squaredNorm())) * n); }
 };
 static_assert(sizeof(WarmStart) == 3 * sizeof(double));
 static_assert(std::is_trivially_copyable_v<WarmStart>);

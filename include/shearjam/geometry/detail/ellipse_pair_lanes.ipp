@@ -303,6 +303,9 @@ template <bool Full, bool Certified, class Job>
   const V pjx = (cjx - sj.h * nx) - sj.h1 * (-ny), pjy = (cjy - sj.h * ny) - sj.h1 * nx;
   const V cpx = 0.5 * (pix + pjx), cpy = 0.5 * (piy + pjy);
   ok &= ((f - f) == 0.0) & ((cpx - cpx) == 0.0) & ((cpy - cpy) == 0.0);  // finite
+  // the warm start stored unit (WarmStart::store_unit)
+  const V unit_scale = 0.5 * (3.0 - (nx * nx + ny * ny));
+  const V wx = unit_scale * nx, wy = unit_scale * ny;
   V rad_i{}, rad_j{};
   if constexpr (Full) {
     rad_i = Ai * Bi / (si.h * si.h * si.h);
@@ -318,8 +321,8 @@ template <bool Full, bool Certified, class Job>
     }
     WarmStart& warm = *jobs[k].warm;
     const double sign = disc_j ? -1.0 : 1.0;  // flip_warm and swapped(): exact
-    warm.nx = sign * nx[k];                   // WarmStart::store(g.normal)
-    warm.ny = sign * ny[k];
+    warm.nx = sign * wx[k];                   // WarmStart::store_unit(g.normal)
+    warm.ny = sign * wy[k];
     warm.valid = true;
     warm.apart_until = WarmStart::nothing_cached;
     ContactGeometry& g = out[k];
