@@ -1,9 +1,9 @@
 // Ellipse-ellipse contacts of many pairs at once (and ellipse-disc ones, for a host's disc walls:
 // certified_contact_if_overlapping_batch of ContactJob<Ellipse, Disc>): the warm-started
 // one-evaluation path (common_normal.hpp, CommonNormal::try_warm) of several pairs in SIMD lanes,
-// the scalar call for every pair the lanes do not settle. The results are those of contact() (contact_batch) or
-// contact_if_overlapping() (contact_if_overlapping_batch) for each pair, to the last bit, on
-// every instruction set: the lanes repeat the scalar operations in the scalar order
+// the scalar call for every pair the lanes do not settle. The results are those of contact()
+// (contact_batch) or contact_if_overlapping() (contact_if_overlapping_batch) for each pair, to the
+// last bit, on every instruction set: the lanes repeat the scalar operations in the scalar order
 // (detail/ellipse_pair_lanes.ipp), and a lane that would leave the fast path (no warm start, a
 // step the a-posteriori bound does not prove, an uncertified optimum, ...) is given to the scalar
 // call untouched. The instruction set is core/lane_isa.hpp's choice: AVX-512F (8 pairs per

@@ -3,9 +3,11 @@
 // Included once per instruction set in the namespaces lanes_* of core/lane_isa.hpp. Each lane
 // forms its term by the scalar form's operations in its order, and keeps (m < u) ? u : m, which
 // is std::max(m, u)'s choice, NaN included; so the maximum is the scalar loop's to the bit.
-[[gnu::noinline]] inline double max_support_displacement_groups(
-    const double* x, const double* rx, const double* ry, const double* rt, const double* radius,
-    double dgamma, std::int32_t b, std::int32_t e, std::int32_t& end) {
+[[gnu::noinline]] inline double max_support_displacement_groups(const double* x, const double* rx,
+                                                                const double* ry, const double* rt,
+                                                                const double* radius, double dgamma,
+                                                                std::int32_t b, std::int32_t e,
+                                                                std::int32_t& end) {
   using lanes::M;
   using lanes::V;
   constexpr int W = lanes::W;
