@@ -61,6 +61,10 @@ template <bool Full, bool Certified, class Job>
   // ---- gather (EllipseModel's constructor: A = 0.25 a a, ha = 0.5 a; r = c_j - c_i)
   V len_i, wid_i, len_j, wid_j, cix, ciy, eix, eiy, cjx, cjy, ejx, ejy, wnx, wny;
   M valid;
+  // unrolled, so that each lane's value is inserted into its vector in registers: GCC left a
+  // version of this loop rolled, and the lanes then went through memory (eight scalar stores,
+  // one vector load: a store-forwarding stall per vector; docs/performance.md, session 21)
+#pragma GCC unroll 8
   for (int k = 0; k < W; ++k) {
     const Job& q = jobs[k];
     if constexpr (disc_j) {  // reversed: the disc is body i (a = b = its diameter)
