@@ -45,6 +45,13 @@ class ContactGeometryError : public std::runtime_error {
 /// Every change of the normal drops it (store(); the SIMD lanes likewise). It sits in what was
 /// the padding after `valid` (the struct stays 24 B) and is not part of the simulation's state:
 /// NeighbourList::snapshot() clears it, and the host clears it whenever its odometers restart.
+namespace detail {
+/// n made unit again by one Newton step on |n|^2 = 1 (no sqrt): an error e in |n|^2 becomes
+/// 3/4 e^2 plus round-off. The ellipse lanes (detail/ellipse_pair_lanes.ipp) repeat its
+/// operations.
+inline Vec2 unit_newton_step(const Vec2& n) { return (0.5 * (3.0 - n.squaredNorm())) * n; }
+}  // namespace detail
+
 struct WarmStart {
   double nx = 1.0, ny = 0.0;
   bool valid = false;
@@ -58,21 +65,18 @@ struct WarmStart {
     valid = true;
     apart_until = nothing_cached;
   }
-  /// store() of n made unit again by one Newton step on |n|^2 = 1 (no sqrt; an error e in |n|
-  /// becomes O(e^2)), so that round-off in |n| does not build up over the calls that turn the
-  /// stored normal: the warm paths then find it unit to 1e-15 and take it as it is.
-  void store_unit(const Vec2& n) { store((0.5 * (3.0 - n.squaredNorm())) * n); }
+  /// store() of n made unit again (detail::unit_newton_step), so that round-off in |n| does not
+  /// build up over the calls that turn the stored normal: the warm paths then find it unit to
+  /// 1e-15 and take it as it is.
+  void store_unit(const Vec2& n) { store(detail::unit_newton_step(n)); }
 };
 static_assert(sizeof(WarmStart) == 3 * sizeof(double));
 static_assert(std::is_trivially_copyable_v<WarmStart>);
 
 namespace detail {
-/// The warm-start normal made unit again by one Newton step on |n|^2 = 1 (no sqrt): an error e in
-/// |n| becomes O(e^2), so round-off cannot accumulate over many warm-started calls.
-inline Vec2 unit_warm_normal(const WarmStart& w) {
-  const Vec2 n = w.normal();
-  return (0.5 * (3.0 - n.squaredNorm())) * n;
-}
+/// The warm-start normal made unit again (unit_newton_step), as the routines that read it take
+/// it, so that round-off cannot accumulate over many warm-started calls.
+inline Vec2 unit_warm_normal(const WarmStart& w) { return unit_newton_step(w.normal()); }
 }  // namespace detail
 
 }  // namespace shearjam

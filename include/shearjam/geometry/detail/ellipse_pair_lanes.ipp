@@ -189,6 +189,12 @@ template <bool Full, bool Certified, class Job>
                   (SHEARJAM_LANES_MAX(bd_i.rho, bd_j.rho) * P <= (tol_point * w - e_h) * m);
     return st;
   };
+  // (mx, my) made unit again by one Newton step on |n|^2 = 1 (detail::unit_newton_step)
+  auto unit_newton_step = [](V & mx, V & my) __attribute__((always_inline)) {
+    const V scale = 0.5 * (3.0 - (mx * mx + my * my));
+    mx = scale * mx;
+    my = scale * my;
+  };
   // n turned by d (rotate_by's Taylor branch, |d| < 1e-2)
   auto rotate = [](V & mx, V & my, const V& d) __attribute__((always_inline)) {
     const V t2 = d * d, t4 = t2 * t2;
@@ -253,8 +259,8 @@ template <bool Full, bool Certified, class Job>
     ok = valid & unit & ~proven_apart;
     const M renormalise = valid & ~unit & (dev <= 1e-8) & ~proven_apart;
     if (!no_lane(renormalise)) {
-      const V scale = 0.5 * (3.0 - sq);
-      const V mx = scale * nx, my = scale * ny;
+      V mx = nx, my = ny;
+      unit_newton_step(mx, my);
       take(renormalise, mx, my, stage(mx, my));
       ok |= renormalise;
     }
@@ -308,8 +314,8 @@ template <bool Full, bool Certified, class Job>
   const V cpx = 0.5 * (pix + pjx), cpy = 0.5 * (piy + pjy);
   ok &= ((f - f) == 0.0) & ((cpx - cpx) == 0.0) & ((cpy - cpy) == 0.0);  // finite
   // the warm start stored unit (WarmStart::store_unit)
-  const V unit_scale = 0.5 * (3.0 - (nx * nx + ny * ny));
-  const V wx = unit_scale * nx, wy = unit_scale * ny;
+  V wx = nx, wy = ny;
+  unit_newton_step(wx, wy);
   V rad_i{}, rad_j{};
   if constexpr (Full) {
     rad_i = Ai * Bi / (si.h * si.h * si.h);
