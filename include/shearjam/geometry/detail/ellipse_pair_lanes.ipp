@@ -100,10 +100,9 @@ template <bool Full, bool Certified, class Job>
     }
     valid[k] = q.warm->valid ? -1 : 0;
   }
-  const V Ai = 0.25 * len_i * len_i, Bi = 0.25 * wid_i * wid_i, hai = 0.5 * len_i,
-          hbi = 0.5 * wid_i;
-  const V Aj = 0.25 * len_j * len_j, Bj = 0.25 * wid_j * wid_j, haj = 0.5 * len_j,
-          hbj = 0.5 * wid_j;
+  // (0.5 a)^2 is 0.25 a a to the bit (scaling by a power of two is exact), one product fewer
+  const V hai = 0.5 * len_i, hbi = 0.5 * wid_i, Ai = hai * hai, Bi = hbi * hbi;
+  const V haj = 0.5 * len_j, hbj = 0.5 * wid_j, Aj = haj * haj, Bj = hbj * hbj;
   const V rx = cjx - cix, ry = cjy - ciy;
 
   V nx = wnx, ny = wny;
@@ -111,10 +110,13 @@ template <bool Full, bool Certified, class Job>
   // ---- one stage of try_warm at the normal (mx, my): EllipseModel::eval for both bodies, f and
   // its derivatives, the series-reversion step d, and accept() with EllipseModel::bound4
   constexpr double tol_angle = 1e-11, tol_s = 1e-13, tol_point = 1e-10, max_d = 1e-2;
-  const V wi = 2.0 * SHEARJAM_LANES_MIN(hai, hbi), wj = 2.0 * SHEARJAM_LANES_MIN(haj, hbj);
+  // 2 x as x + x (exact either way) here and below: the lanes are bound by their products
+  // (docs/performance.md, session 22), and a sum takes the other pipes
+  const V hi = SHEARJAM_LANES_MIN(hai, hbi), hj = SHEARJAM_LANES_MIN(haj, hbj);
+  const V wi = hi + hi, wj = hj + hj;
   const V w = SHEARJAM_LANES_MIN(wi, wj);
   struct Support {
-    V h, h1, h2, h3, inv, c, s, k;
+    V h, h1, h2, h3, inv, c, s, k, kcs, k2;  // kcs = k c s, k2 = k (c c - s s)
   };
   struct Stage {
     Support si, sj;
@@ -128,7 +130,9 @@ template <bool Full, bool Certified, class Job>
       v.c = mx * ex + my * ey;  // n.e
       v.s = ex * my - ey * mx;  // e x n
       v.k = B - A;
-      const V kcs = v.k * v.c * v.s, k2 = v.k * (v.c * v.c - v.s * v.s);
+      v.kcs = v.k * v.c * v.s;
+      v.k2 = v.k * (v.c * v.c - v.s * v.s);
+      const V kcs = v.kcs, k2 = v.k2;
       const V g = A * v.c * v.c + B * v.s * v.s;
       lanes::sqrt_into(g, v.h);
       const V ig = 1.0 / g;
@@ -140,7 +144,7 @@ template <bool Full, bool Certified, class Job>
     };
     Stage st;
     if constexpr (disc_j) {  // DiscModel::eval: h = r, no derivatives
-      st.si = Support{hai, V{}, V{}, V{}, V{}, V{}, V{}, V{}};
+      st.si = Support{hai, V{}, V{}, V{}, V{}, V{}, V{}, V{}, V{}, V{}};
     } else {
       st.si = support(Ai, Bi, eix, eiy);
     }
@@ -153,24 +157,23 @@ template <bool Full, bool Certified, class Job>
     st.f3 = -pdr - st.si.h3 - st.sj.h3;
     st.concave = st.f2 < 0.0;
     const V q = 1.0 / st.f2, u = -st.f1 * q, cu = 0.5 * st.f3 * q * u;  // reversion_step
-    const V d = u * (1.0 - cu * (1.0 - 2.0 * cu));
+    const V d = u * (1.0 - cu * (1.0 - (cu + cu)));
     st.d = d;
     // accept(); rotate_by's Taylor branch needs |d| < 1e-2, so a step of exactly 1e-2 goes to
     // the scalar call as well
-    const V D = SHEARJAM_LANES_ABS(d), T = 2.0 * (D + tol_angle);
+    const V D = SHEARJAM_LANES_ABS(d), Dt = D + tol_angle, T = Dt + Dt;
     struct Bound {
       V d4, rho;
       M finite;
     };
     auto bound4 = [&](const Support& v, const V& A, const V& B) __attribute__((always_inline)) {
       const V akT = SHEARJAM_LANES_ABS(v.k) * T;
-      const V g1 = SHEARJAM_LANES_ABS(2.0 * (v.k * v.c * v.s)),
-              g2 = SHEARJAM_LANES_ABS(2.0 * (v.k * (v.c * v.c - v.s * v.s)));
+      const V g1 = SHEARJAM_LANES_ABS(v.kcs + v.kcs), g2 = SHEARJAM_LANES_ABS(v.k2 + v.k2);
       const V eps = (g1 + akT) * T * (v.inv * v.inv);
-      const V G1 = g1 + 2.0 * akT, G2 = g2 + 4.0 * akT, G1s = G1 * G1;
+      const V akT2 = akT + akT, G1 = g1 + akT2, G2 = g2 + (akT2 + akT2), G1s = G1 * G1;
       const V I = v.inv * (1.0 + eps), I2 = I * I;
-      const V d4 = I * (2.0 * G2 + I2 * (0.75 * (G2 * G2) +
-                                         G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
+      const V d4 = I * ((G2 + G2) + I2 * (0.75 * (G2 * G2) +
+                                          G1s * (4.0 + I2 * (2.25 * G2 + 0.9375 * (G1s * I2)))));
       return Bound{d4, A * B * (I * I2), eps <= 0.5};  // eps > 1/2: no bound, the scalar rejects
     };
     // DiscModel::bound4: {0, r}
