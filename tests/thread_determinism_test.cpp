@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <new>
@@ -15,6 +16,7 @@
 #include <random>
 #include <thread>
 #include <utility>
+#include <vector>
 
 namespace {
 std::atomic<long> allocations{0};
@@ -89,6 +91,48 @@ TYPED_TEST(ThreadCount, TheRightHandSideIsBitIdenticalForAnyNumberOfThreads) {
     EXPECT_EQ(rec.contacts_flowing, ref_rec.contacts_flowing);
     EXPECT_EQ(sys.contact_counts(), ref_counts);
   }
+}
+
+TYPED_TEST(ThreadCount, TheRightHandSideIsBitIdenticalForAnySplitOfTheWork) {
+  // The threads' shares move the chunk boundaries of the pair list and of every per-particle
+  // range (balancing sets them from measured times, so a run cannot know its split): far from
+  // even, the sums must still be those of one thread.
+  auto sim = dense_scene<TypeParam>(Control::stress);
+  sim.advance_to(0.05);
+  const auto& x = sim.state();
+  auto evaluate = [&](int threads, const std::vector<double>& shares) {
+    auto sys = sim.system();
+    sys.set_threads(threads, 0);
+    sys.set_thread_balancing(false);
+    if (!shares.empty()) sys.set_thread_shares(shares);
+    sys.force_rebuild(x);
+    state_type dxdt(x.size());
+    sys.evaluate(x, dxdt, 0.0);
+    return std::pair{dxdt, sys.last_evaluation()};
+  };
+  const auto [reference, ref_rec] = evaluate(1, {});
+  for (const std::vector<double>& shares :
+       {std::vector<double>{0.9, 0.1}, {0.2, 0.8}, {3.0, 1.0, 1.0}, {0.1, 0.1, 0.8}}) {
+    const auto [dxdt, rec] = evaluate(static_cast<int>(shares.size()), shares);
+    EXPECT_TRUE(same_bits(dxdt, reference))
+        << shares.size() << " threads, first share " << shares[0];
+    EXPECT_TRUE(same_bits(rec.shear_rate, ref_rec.shear_rate));
+    EXPECT_TRUE(same_bits(rec.overlap_sum, ref_rec.overlap_sum));
+    EXPECT_EQ(rec.contacts_flowing, ref_rec.contacts_flowing);
+  }
+}
+
+TEST(ThreadShares, AreFractionsOfTheWorkAndRejectABadSplit) {
+  auto sim = dense_scene<Disc>(Control::stress);
+  auto& sys = sim.system();
+  sys.set_threads(2, 0);
+  EXPECT_EQ(sys.thread_shares(), (std::vector<double>{0.5, 0.5}));  // even after set_threads
+  sys.set_thread_shares({3.0, 1.0});
+  EXPECT_EQ(sys.thread_shares(), (std::vector<double>{0.75, 0.25}));
+  EXPECT_THROW(sys.set_thread_shares({1.0}), std::invalid_argument);  // one per thread
+  EXPECT_THROW(sys.set_thread_shares({1.0, 0.0}), std::invalid_argument);
+  EXPECT_THROW(sys.set_thread_shares({1.0, std::nan("")}), std::invalid_argument);
+  EXPECT_EQ(sys.thread_shares(), (std::vector<double>{0.75, 0.25}));  // a bad split changes none
 }
 
 TYPED_TEST(ThreadCount, AStressControlledRunIsBitIdenticalForAnyNumberOfThreads) {

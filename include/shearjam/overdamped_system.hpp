@@ -201,6 +201,11 @@ class OverdampedSystem {
     prm_.threads = std::max(1, threads);
     forces_.set_threads(prm_.threads, min_particles);
   }
+  /// The threads' shares of the work and whether they follow the measured times (speed only;
+  /// see ContactForceField::set_thread_shares).
+  void set_thread_shares(const std::vector<double>& shares) { forces_.set_thread_shares(shares); }
+  std::vector<double> thread_shares() const { return forces_.thread_shares(); }
+  void set_thread_balancing(bool on) { forces_.set_thread_balancing(on); }
   /// Listed pairs per thread up to which the pair loop branches on reach (speed only; see
   /// ContactForceField::set_branching_pairs).
   void set_branching_pairs(std::size_t pairs) { forces_.set_branching_pairs(pairs); }

@@ -15,7 +15,9 @@
 //   (cells), so the pair loop walks memory almost linearly; the results are handed out in the
 //   user's particle order.
 // - The sum of the forces on a particle is taken in the order of the pair list, whatever the
-//   number of threads: with T threads the pairs are cut into T contiguous chunks; a chunk adds
+//   number of threads: with T threads the pairs are cut into T contiguous chunks (sized by the
+//   threads' shares, which follow the measured pair-loop times at each new list:
+//   set_thread_shares, balance_threads); a chunk adds
 //   its contributions directly to the particles that no earlier chunk touches and defers the
 //   others into a small buffer, which is added afterwards in pair order. The wall forces and the
 //   overlap statistics are summed per fixed block of pairs (independent of T), then over the
@@ -34,8 +36,10 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -53,6 +57,7 @@
 #include <shearjam/geometry/ellipse_pair_batch.hpp>
 #include <shearjam/geometry/separation_certificate.hpp>
 #include <stdexcept>
+#include <string>
 #include <thread>
 #include <type_traits>
 #include <vector>
@@ -264,11 +269,42 @@ class ContactForceField {
   /// short to share, and a shared machine may not schedule the worker in time); the results are
   /// the same either way.
   void set_threads(int threads, std::int32_t min_particles = 4096) {
-    threads_ = n_ >= min_particles ? std::max(1, threads) : 1;
+    threads_ = n_ >= min_particles ? std::min(max_threads, std::max(1, threads)) : 1;
     requested_threads_ = std::max(1, threads);
     if (pool_.pool && pool_.pool->size() != threads_) pool_.pool.reset();
     prepared_generation_ = -1;
+    double even[max_threads];
+    std::fill(even, even + threads_, 1.0);
+    set_thread_bounds(even);
+    finish_.assign(static_cast<std::size_t>(threads_), FinishTime{});
   }
+  /// Each thread's share of the work: thread t takes a contiguous part of the pair blocks and of
+  /// every per-particle range (the poses, the per-particle forces, the integrators' state
+  /// updates), of relative size shares[t] (positive; even by default and after set_threads). The
+  /// results do not depend on the shares (tests/thread_determinism_test.cpp); the pair chunks
+  /// are cut anew at the next evaluation. With balancing on (the default) the shares then move
+  /// at each new neighbour list towards the split at which every thread finishes its pair chunk
+  /// at once (balance_threads).
+  void set_thread_shares(const std::vector<double>& shares) {
+    if (static_cast<int>(shares.size()) != threads_)
+      throw std::invalid_argument("set_thread_shares: one share per thread (" +
+                                  std::to_string(threads_) + "), got " +
+                                  std::to_string(shares.size()));
+    for (double w : shares)
+      if (!(w > 0.0 && w < infinity))
+        throw std::invalid_argument("set_thread_shares: each share must be positive and finite");
+    set_thread_bounds(shares.data());
+  }
+  /// The threads' shares of the work, as fractions (summing to 1).
+  std::vector<double> thread_shares() const {
+    std::vector<double> shares;
+    for (int t = 0; t < threads_; ++t) shares.push_back(thread_bound_[t + 1] - thread_bound_[t]);
+    return shares;
+  }
+  /// Whether the shares follow the threads' measured pair-loop times (speed only; on by
+  /// default). Off, they stay as set.
+  void set_thread_balancing(bool on) { balancing_ = on; }
+  bool thread_balancing() const { return balancing_; }
   /// Listed pairs per thread up to which the pair loop branches on whether a pair is within
   /// reach (and, for ellipses and spherocylinders, certified apart); above it, it gathers the
   /// pairs to evaluate first (reach_block, batched_block). Either way the same sums: the choice
@@ -574,10 +610,14 @@ class ContactForceField {
         cache_generation_ = -1;
         on_bad_state();
       }
+      const auto start = std::chrono::steady_clock::now();
       auto pairs = [&](int t) {
         pair_loop<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
+        const std::chrono::duration<double> since = std::chrono::steady_clock::now() - start;
+        finish_[static_cast<std::size_t>(t)].seconds += since.count();
       };
       pool().run(pairs);
+      ++finish_samples_;
       apply_deferred();
     }
     for (std::int32_t k = 0; k < blocks; ++k) {
@@ -804,13 +844,55 @@ class ContactForceField {
     if (!pool_.pool) pool_.pool = std::make_unique<detail::WorkerPool>(threads_);
     return *pool_.pool;
   }
+  /// Where thread t's part of [0, count) begins (thread_bound_: the shares; count for t = T).
   std::int32_t range_begin(std::int32_t count, int t) const {
-    return static_cast<std::int32_t>(static_cast<long long>(count) * t / threads_);
+    if (t >= threads_) return count;
+    return static_cast<std::int32_t>(static_cast<double>(count) * thread_bound_[t]);
   }
-  int thread_of(std::int32_t count, std::int32_t begin) const {
-    for (int t = 0; t < threads_; ++t)
-      if (range_begin(count, t) == begin) return t;
-    return 0;
+
+  /// The shares moved halfway towards those at which the threads' pair chunks would have
+  /// finished together over the evaluations since the last cut: thread t, which took share s_t
+  /// and finished F_t after the chunks started (on average), ran at s_t / F_t, and the shares in
+  /// proportion to those speeds equalise the F_t when they are steady. Kept as they are without
+  /// balancing, with fewer than 8 evaluations to go by, or when the finishes were within 1 %.
+  void balance_threads() {
+    const int samples = finish_samples_;
+    finish_samples_ = 0;
+    if (!balancing_ || threads_ == 1 || samples < 8) {
+      finish_.assign(finish_.size(), FinishTime{});
+      return;
+    }
+    double speed[max_threads], total = 0.0, first = infinity, last = 0.0;
+    for (int t = 0; t < threads_; ++t) {
+      const double f = finish_[static_cast<std::size_t>(t)].seconds;
+      first = std::min(first, f);
+      last = std::max(last, f);
+      speed[t] = (thread_bound_[t + 1] - thread_bound_[t]) / f;
+      total += speed[t];
+    }
+    finish_.assign(finish_.size(), FinishTime{});
+    if (!(first > 0.0 && last < infinity) || last - first <= 0.01 * last) return;
+    double shares[max_threads];
+    for (int t = 0; t < threads_; ++t) {
+      // at most twice or half an even share, so that a thread held up once does not lose its work
+      const double even = 1.0 / threads_, share = thread_bound_[t + 1] - thread_bound_[t];
+      shares[t] = std::clamp(0.5 * (share + speed[t] / total), 0.5 * even, 2.0 * even);
+    }
+    set_thread_bounds(shares);
+  }
+  /// thread_bound_ from threads_ positive shares (allocates nothing: balance_threads runs inside
+  /// an evaluation); the pair chunks are cut anew at the next one.
+  void set_thread_bounds(const double* shares) {
+    double total = 0.0;
+    for (int t = 0; t < threads_; ++t) total += shares[t];
+    double sum = 0.0;
+    thread_bound_[0] = 0.0;
+    for (int t = 1; t < threads_; ++t) {
+      sum += shares[t - 1];
+      thread_bound_[t] = sum / total;
+    }
+    thread_bound_[threads_] = 1.0;
+    prepared_generation_ = -1;
   }
 
   /// Derived data of a new list (or a new thread count): ranked radii, the chunks and which
@@ -820,6 +902,8 @@ class ContactForceField {
       if (cache_generation_ != neighbours_.generation()) restart_certificate_cache();
     }
     if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
+    if (prepared_generation_ != neighbours_.generation() && prepared_threads_ == threads_)
+      balance_threads();  // a new list: its chunks cut by what the last one's took
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
     if constexpr (batched_pairs) {
@@ -838,8 +922,7 @@ class ContactForceField {
     chunk_block_.assign(static_cast<std::size_t>(threads_) + 1, 0);
     defer_begin_.assign(static_cast<std::size_t>(threads_) + 1, 0);
     if (threads_ == 1) return;
-    for (int t = 0; t <= threads_; ++t)
-      chunk_block_[t] = static_cast<std::int32_t>(static_cast<long long>(blocks) * t / threads_);
+    for (int t = 0; t <= threads_; ++t) chunk_block_[t] = range_begin(blocks, t);
     first_chunk_.assign(static_cast<std::size_t>(n_), -1);
     defer_mask_.assign(P, 0);
     block_defers_.assign(static_cast<std::size_t>(blocks), 0);
@@ -1665,6 +1748,16 @@ class ContactForceField {
   std::vector<std::vector<PairStart>> reach_scratch_;
   std::vector<std::vector<DiscCandidate>> disc_scratch_;  // the same for the disc loop
   int threads_ = 1, requested_threads_ = 1, prepared_threads_ = 0;
+  // Where each thread's part begins, as a fraction (thread_bound_[threads_] = 1), and each
+  // thread's time from the start of the pair chunks to the end of its own, summed over the
+  // evaluations since the chunks were cut (each in a cache line of its own).
+  std::array<double, max_threads + 1> thread_bound_{0.0, 1.0};
+  struct alignas(64) FinishTime {
+    double seconds = 0.0;
+  };
+  std::vector<FinishTime> finish_ = std::vector<FinishTime>(1);
+  int finish_samples_ = 0;
+  bool balancing_ = true;
   std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs                    ? 14
                                                     : axes_certificate || disc_pairs ? 13
                                                                                      : 15);
