@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <policies/shape/disc.hpp>
 #include <policies/shape/ellipse.hpp>
 #include <shearjam/core/lane_isa.hpp>
@@ -136,8 +137,17 @@ void ellipse_pair_batch(std::span<const Job> jobs, ContactGeometry* out, bool* o
     const std::size_t done = ellipse_pair_groups<Full, Certified>(
         jobs.data() + p0, m, out + p0, overlapping ? overlapping + p0 : nullptr, left,
         Certified ? excess + p0 : nullptr, Certified ? apart + p0 : nullptr);
-    for (std::size_t k = 0; k < done; ++k)
-      if (left[k]) scalar(p0 + k);
+    // the lanes leave few pairs: eight flags at a time, a pair at a time only where one is set
+    std::size_t at = 0;
+    for (; at + 8 <= done; at += 8) {
+      std::uint64_t any;
+      std::memcpy(&any, left + at, sizeof any);
+      if (any == 0) continue;
+      for (std::size_t l = at; l < at + 8; ++l)
+        if (left[l]) scalar(p0 + l);
+    }
+    for (; at < done; ++at)
+      if (left[at]) scalar(p0 + at);
     if (done == m) {  // always for a whole chunk (a multiple of every width)
       p0 += m;
       continue;
