@@ -590,8 +590,14 @@ class ContactForceField {
     // v * 0 is 0 for a finite v and NaN otherwise (so is a sum of such products).
     double rest = 0.0;  // the entries after the particles' coordinates
     for (std::size_t k = 3 * static_cast<std::size_t>(n_); k < x.size(); ++k) rest += x[k] * 0.0;
+    // A body's shape and bounding radius change only with its rank (a new list), or with the
+    // shapes' owner (a copied force field evaluating its own copy of them).
+    const bool shapes_too =
+        shapes_generation_ != neighbours_.generation() || shapes_source_ != shapes.data();
+    shapes_generation_ = neighbours_.generation();
+    shapes_source_ = shapes.data();
     if (threads_ == 1) {
-      const double finite = load_poses(shapes, x, 0, n_, true);
+      const double finite = load_poses(shapes, x, 0, n_, true, shapes_too);
       odometers_fresh_ = false;
       if (!(finite == 0.0 && rest == 0.0)) {
         cache_generation_ = -1;  // the odometers read the bad state: restart them next time
@@ -601,7 +607,8 @@ class ContactForceField {
     } else {
       double bad[max_threads] = {};
       auto load = [&](int t) {
-        bad[t] = load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0);
+        bad[t] =
+            load_poses(shapes, x, range_begin(n_, t), range_begin(n_, t + 1), t == 0, shapes_too);
       };
       pool().run(load);
       odometers_fresh_ = false;
@@ -972,12 +979,12 @@ class ContactForceField {
                              odometer_[k], separation::odometer_step(dx, dy, dtheta, rho));
   }
 
-  /// Ranked bodies of flowing particles [a0, a1) (pose, bounding radius, shape; and the walls'
-  /// pose and radius), zeroed ranked sums; the axes of oriented shapes by one unit_batch call.
-  /// Returns 0 when their coordinates are finite, NaN otherwise (the sum of every coordinate times
-  /// 0).
+  /// Ranked bodies of flowing particles [a0, a1) (pose; and, shapes_too, bounding radius and
+  /// shape; the walls' pose and radius), zeroed ranked sums; the axes of oriented shapes by one
+  /// unit_batch call. Returns 0 when their coordinates are finite, NaN otherwise (the sum of every
+  /// coordinate times 0).
   double load_poses(const std::vector<Shape>& shapes, const state_type& x, std::int32_t a0,
-                    std::int32_t a1, bool walls) {
+                    std::int32_t a1, bool walls, bool shapes_too) {
     const bool identity = neighbours_.order().empty();
     // The arrays' pointers in locals, loaded once (not after every store of the loop).
     const std::int32_t* const order = neighbours_.order().data();
@@ -1010,9 +1017,14 @@ class ContactForceField {
       } else {
         body.set_pose(make_pose(xi, yi, ti));
       }
-      body.radius = radius[i];
-      body.set_shape(shapes[i]);
       sums[a] = RankedSum{};
+    }
+    if (shapes_too) {
+      for (std::int32_t a = a0; a < a1; ++a) {
+        const std::size_t i = static_cast<std::size_t>(identity ? a : order[a]);
+        bodies[a].radius = radius[i];
+        bodies[a].set_shape(shapes[i]);
+      }
     }
     if constexpr (has_walls) {
       if (!walls) return finite;
@@ -1762,6 +1774,9 @@ class ContactForceField {
                                                     : axes_certificate || disc_pairs ? 13
                                                                                      : 15);
   long prepared_generation_ = -1;
+  // The list generation and the shapes whose radii and shapes the ranked bodies hold.
+  long shapes_generation_ = -1;
+  const Shape* shapes_source_ = nullptr;
   // Contacts of the last evaluation, per thread in pair order (set_contact_recording), and the
   // state and list they were found for.
   bool record_contacts_ = false, recorded_ = false;
