@@ -277,6 +277,7 @@ class ContactForceField {
     std::fill(even, even + threads_, 1.0);
     set_thread_bounds(even);
     finish_.assign(static_cast<std::size_t>(threads_), FinishTime{});
+    finish_samples_ = 0;
   }
   /// Each thread's share of the work: thread t takes a contiguous part of the pair blocks and of
   /// every per-particle range (the poses, the per-particle forces, the integrators' state
@@ -298,7 +299,7 @@ class ContactForceField {
   /// The threads' shares of the work, as fractions (summing to 1).
   std::vector<double> thread_shares() const {
     std::vector<double> shares;
-    for (int t = 0; t < threads_; ++t) shares.push_back(thread_bound_[t + 1] - thread_bound_[t]);
+    for (int t = 0; t < threads_; ++t) shares.push_back(share_of(t));
     return shares;
   }
   /// Whether the shares follow the threads' measured pair-loop times (speed only; on by
@@ -874,7 +875,7 @@ class ContactForceField {
       const double f = finish_[static_cast<std::size_t>(t)].seconds;
       first = std::min(first, f);
       last = std::max(last, f);
-      speed[t] = (thread_bound_[t + 1] - thread_bound_[t]) / f;
+      speed[t] = share_of(t) / f;
       total += speed[t];
     }
     finish_.assign(finish_.size(), FinishTime{});
@@ -882,11 +883,13 @@ class ContactForceField {
     double shares[max_threads];
     for (int t = 0; t < threads_; ++t) {
       // at most twice or half an even share, so that a thread held up once does not lose its work
-      const double even = 1.0 / threads_, share = thread_bound_[t + 1] - thread_bound_[t];
-      shares[t] = std::clamp(0.5 * (share + speed[t] / total), 0.5 * even, 2.0 * even);
+      const double even = 1.0 / threads_;
+      shares[t] = std::clamp(0.5 * (share_of(t) + speed[t] / total), 0.5 * even, 2.0 * even);
     }
     set_thread_bounds(shares);
   }
+  /// Thread t's share of the work, a fraction.
+  double share_of(int t) const { return thread_bound_[t + 1] - thread_bound_[t]; }
   /// thread_bound_ from threads_ positive shares (allocates nothing: balance_threads runs inside
   /// an evaluation); the pair chunks are cut anew at the next one.
   void set_thread_bounds(const double* shares) {
@@ -909,8 +912,11 @@ class ContactForceField {
       if (cache_generation_ != neighbours_.generation()) restart_certificate_cache();
     }
     if (prepared_generation_ == neighbours_.generation() && prepared_threads_ == threads_) return;
-    if (prepared_generation_ != neighbours_.generation() && prepared_threads_ == threads_)
-      balance_threads();  // a new list: its chunks cut by what the last one's took
+    if (balanced_generation_ != neighbours_.generation()) {
+      // a new list: its chunks cut by what the last one's took (not after set_thread_shares)
+      if (prepared_threads_ == threads_) balance_threads();
+      balanced_generation_ = neighbours_.generation();
+    }
     prepared_generation_ = neighbours_.generation();
     prepared_threads_ = threads_;
     if constexpr (batched_pairs) {
@@ -1770,6 +1776,7 @@ class ContactForceField {
   std::vector<FinishTime> finish_ = std::vector<FinishTime>(1);
   int finish_samples_ = 0;
   bool balancing_ = true;
+  long balanced_generation_ = -1;  // the list whose chunks the shares were last balanced for
   std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs                    ? 14
                                                     : axes_certificate || disc_pairs ? 13
                                                                                      : 15);
