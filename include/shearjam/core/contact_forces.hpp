@@ -865,20 +865,18 @@ class ContactForceField {
   /// balancing, with fewer than 8 evaluations to go by, or when the finishes were within 1 %.
   void balance_threads() {
     const int samples = finish_samples_;
-    finish_samples_ = 0;
-    if (!balancing_ || threads_ == 1 || samples < 8) {
-      finish_.assign(finish_.size(), FinishTime{});
-      return;
-    }
+    double finish[max_threads];
+    for (int t = 0; t < threads_; ++t) finish[t] = finish_[static_cast<std::size_t>(t)].seconds;
+    finish_samples_ = 0;  // the next list's evaluations count afresh
+    finish_.assign(finish_.size(), FinishTime{});
+    if (!balancing_ || threads_ == 1 || samples < 8) return;
     double speed[max_threads], total = 0.0, first = infinity, last = 0.0;
     for (int t = 0; t < threads_; ++t) {
-      const double f = finish_[static_cast<std::size_t>(t)].seconds;
-      first = std::min(first, f);
-      last = std::max(last, f);
-      speed[t] = share_of(t) / f;
+      first = std::min(first, finish[t]);
+      last = std::max(last, finish[t]);
+      speed[t] = share_of(t) / finish[t];
       total += speed[t];
     }
-    finish_.assign(finish_.size(), FinishTime{});
     if (!(first > 0.0 && last < infinity) || last - first <= 0.01 * last) return;
     double shares[max_threads];
     for (int t = 0; t < threads_; ++t) {
