@@ -188,6 +188,35 @@ TYPED_TEST(ReachLoop, GatheringThePairsWithinReachChangesNoBitWhateverTheThreads
   }
 }
 
+TYPED_TEST(ReachLoop, TheMeasuredLoopChoiceRunsBothLoopsAndChangesNoBit) {
+  // By default the host times the two loops on the scene (core/loop_choice.hpp): its first
+  // evaluations alternate them, and each gives the fixed branching loop's velocities to the bit
+  // (evaluation by evaluation: an ellipse pair's warm start is the last evaluation's normal).
+  auto sim = dense_scene<TypeParam>(Control::stress);
+  sim.advance_to(0.05);
+  const auto& x = sim.state();
+  for (int threads : {1, 2}) {
+    auto branching = sim.system(), measured = sim.system();
+    branching.set_branching_pairs(std::size_t{1} << 30);
+    measured.set_measured_loop_choice(true);
+    int gathered = 0;
+    for (auto* sys : {&branching, &measured}) {
+      sys->set_threads(threads, 0);
+      sys->force_rebuild(x);
+    }
+    for (int e = 0; e < 6; ++e) {
+      state_type v(x.size()), expected(x.size());
+      branching.evaluate(x, expected, 0.0);
+      measured.evaluate(x, v, 0.0);
+      EXPECT_FALSE(branching.contact_forces().gathered());
+      EXPECT_EQ(measured.contact_forces().gathered(), e % 2 == 1) << "evaluation " << e;
+      gathered += measured.contact_forces().gathered();
+      EXPECT_TRUE(same_bits(v, expected)) << threads << " threads, evaluation " << e;
+    }
+    EXPECT_EQ(gathered, 3);
+  }
+}
+
 /// The smaller width of a body (the unit of the common-normal solver's tolerances).
 double width(const Disc& d) { return d.diameter; }
 double width(const Ellipse& e) { return std::min(e.a, e.b); }

@@ -206,9 +206,11 @@ class OverdampedSystem {
   void set_thread_shares(const std::vector<double>& shares) { forces_.set_thread_shares(shares); }
   std::vector<double> thread_shares() const { return forces_.thread_shares(); }
   void set_thread_balancing(bool on) { forces_.set_thread_balancing(on); }
-  /// Listed pairs per thread up to which the pair loop branches on reach (speed only; see
-  /// ContactForceField::set_branching_pairs).
+  /// Listed pairs per thread up to which the pair loop branches on reach, instead of the loop
+  /// chosen by measurement (speed only; see ContactForceField::set_branching_pairs).
   void set_branching_pairs(std::size_t pairs) { forces_.set_branching_pairs(pairs); }
+  /// Whether the pair loop is chosen by measurement (the default; speed only).
+  void set_measured_loop_choice(bool on) { forces_.set_measured_loop_choice(on); }
   /// Whether the pair loop skips the pairs whose cached separation certificate still holds
   /// (speed only; see ContactForceField::set_certificate_cache).
   void set_certificate_cache(bool on) { forces_.set_certificate_cache(on); }

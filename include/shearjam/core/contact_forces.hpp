@@ -31,6 +31,10 @@
 //   found is kept as its pair, image shift, normal and overlap, so that the contact stiffness at
 //   the state just evaluated reuses it instead of solving the contact again
 //   (visit_recorded_contacts; OverdampedSystem::contact_stiffness).
+// - The pair loop either branches on whether each pair is within reach or gathers those pairs
+//   first; the two give the same sums, and which is faster depends on the list's length and on
+//   the CPU, so the host times both now and then and runs the faster (core/loop_choice.hpp,
+//   set_measured_loop_choice; set_branching_pairs fixes it by a threshold instead).
 // - The threads are a small persistent pool owned by the force field (no thread is created per
 //   step); nothing is allocated per evaluation once the buffers have grown.
 #pragma once
@@ -49,6 +53,7 @@
 #include <memory>
 #include <policies/boundary/boundary_concept.hpp>
 #include <policies/contact/contact_law_concept.hpp>
+#include <shearjam/core/loop_choice.hpp>
 #include <shearjam/core/max_displacement.hpp>
 #include <shearjam/core/neighbour_list.hpp>
 #include <shearjam/core/state.hpp>
@@ -306,18 +311,32 @@ class ContactForceField {
   /// default). Off, they stay as set.
   void set_thread_balancing(bool on) { balancing_ = on; }
   bool thread_balancing() const { return balancing_; }
-  /// Listed pairs per thread up to which the pair loop branches on whether a pair is within
-  /// reach (and, for ellipses and spherocylinders, certified apart); above it, it gathers the
-  /// pairs to evaluate first (reach_block, batched_block). Either way the same sums: the choice
-  /// is speed only. The defaults are where the two cost about the same on the machine of
-  /// docs/performance.md: 2^13 for discs among disc walls (session 15: branching cheaper at
-  /// N = 900, gathering at 1e4, 2.8 pairs each; session 8 had put it at 2^15), 2^15 for other
-  /// pairs that take the general path, 2^14 for ellipses (between N = 2000 and 4000, 7.7 pairs
-  /// each; session 9 with the two-stage gathering: branching still cheaper at 2000), 2^13 for
-  /// spherocylinders (session 9, with the axes certificate: branching cheaper at N = 900, gathering
-  /// at 2000, 6.7 pairs each). 0 always gathers.
-  void set_branching_pairs(std::size_t pairs) { branching_pairs_ = pairs; }
+  /// The pair loop either branches on whether a pair is within reach (and, for ellipses and
+  /// spherocylinders, certified apart) or gathers the pairs to evaluate first (reach_block,
+  /// batched_block). Either way the same sums: the choice is speed only. By default it is
+  /// measured (core/loop_choice.hpp: the two timed alternately on the work at hand, now and
+  /// then again), since where their costs cross depends on the CPU.
+  /// set_branching_pairs fixes it instead: a thread branches when its chunk has at most `pairs`
+  /// listed pairs, else gathers (0 always gathers). The default thresholds are where the two
+  /// cost about the same on the Zen 4 VM of docs/performance.md: 2^13 for discs among disc walls
+  /// (session 15: branching cheaper at N = 900, gathering at 1e4, 2.8 pairs each), 2^15 for
+  /// other pairs that take the general path, 2^14 for ellipses (between N = 2000 and 4000, 7.7
+  /// pairs each), 2^13 for spherocylinders (branching cheaper at N = 900, gathering at 2000, 6.7
+  /// pairs each).
+  void set_branching_pairs(std::size_t pairs) {
+    branching_pairs_ = pairs;
+    measured_loop_ = false;
+  }
   std::size_t branching_pairs() const { return branching_pairs_; }
+  /// On: the loop is chosen by measurement (the default); off: by branching_pairs().
+  void set_measured_loop_choice(bool on) {
+    measured_loop_ = on;
+    loop_choice_ = LoopChoice{};
+  }
+  bool measured_loop_choice() const { return measured_loop_; }
+  /// Whether the last evaluation's pair loop gathered (with several threads and a fixed
+  /// threshold: thread 0's).
+  bool gathered() const { return gathered_; }
   /// Whether the pair loop skips the pairs whose cached separation certificate still holds
   /// (cached_certificates; on by default). Speed only: the results are the same to the bit
   /// either way (tests/thread_determinism_test.cpp), so the switch is for tests and benchmarks.
@@ -604,7 +623,10 @@ class ContactForceField {
         cache_generation_ = -1;  // the odometers read the bad state: restart them next time
         on_bad_state();
       }
+      const bool timed = choose_loop(static_cast<std::size_t>(blocks) * block_pairs);
+      const auto start = timed ? std::chrono::steady_clock::now() : clock_time{};
       pair_loop<false>(0, blocks, 0, 0);
+      loop_done(timed, start);
     } else {
       double bad[max_threads] = {};
       auto load = [&](int t) {
@@ -618,6 +640,8 @@ class ContactForceField {
         cache_generation_ = -1;
         on_bad_state();
       }
+      const bool timed =
+          choose_loop(static_cast<std::size_t>(chunk_block_[1] - chunk_block_[0]) * block_pairs);
       const auto start = std::chrono::steady_clock::now();
       auto pairs = [&](int t) {
         pair_loop<true>(chunk_block_[t], chunk_block_[t + 1], defer_begin_[t], t);
@@ -625,6 +649,7 @@ class ContactForceField {
         finish_[static_cast<std::size_t>(t)].seconds += since.count();
       };
       pool().run(pairs);
+      loop_done(timed, start);
       ++finish_samples_;
       apply_deferred();
     }
@@ -1169,6 +1194,20 @@ class ContactForceField {
     add_contact(s, c.slot, c.mask, c.out, delta, f, ta, tb);
   }
 
+  using clock_time = std::chrono::steady_clock::time_point;
+  /// Sets gather_ for this evaluation's pair loop (thread 0's chunk has `pairs` listed pairs);
+  /// returns whether its time goes to the measured choice (loop_done).
+  bool choose_loop(std::size_t pairs) {
+    gathered_ = measured_loop_ ? loop_choice_.loop() == 1 : pairs > branching_pairs_;
+    return measured_loop_ && loop_choice_.timing();
+  }
+  void loop_done(bool timed, clock_time start) {
+    if (!measured_loop_) return;
+    const std::chrono::duration<double> took =
+        timed ? std::chrono::steady_clock::now() - start : std::chrono::duration<double>{};
+    loop_choice_.done(took.count());
+  }
+
   /// pairs_in_blocks with or without recording, as set_contact_recording left it.
   template <bool Deferring>
   void pair_loop(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
@@ -1189,7 +1228,9 @@ class ContactForceField {
   void pairs_in_blocks(std::int32_t k0, std::int32_t k1, std::int32_t d, int t) {
     auto& pairs = neighbours_.pairs();
     const std::size_t P = pairs.size();
-    const bool gather = static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
+    const bool gather = measured_loop_
+                            ? gathered_
+                            : static_cast<std::size_t>(k1 - k0) * block_pairs > branching_pairs_;
     if constexpr (batched_pairs) {
       for (std::int32_t k = k0; k < k1; k += batch_blocks) {
         const std::int32_t k_end = std::min(k1, k + batch_blocks);
@@ -1778,6 +1819,9 @@ class ContactForceField {
   std::size_t branching_pairs_ = std::size_t{1} << (batched_pairs                    ? 14
                                                     : axes_certificate || disc_pairs ? 13
                                                                                      : 15);
+  // The loop chosen by measurement (set_measured_loop_choice), and the one of the last evaluation.
+  bool measured_loop_ = true, gathered_ = false;
+  LoopChoice loop_choice_;
   long prepared_generation_ = -1;
   // The list generation and the shapes whose radii and shapes the ranked bodies hold.
   long shapes_generation_ = -1;
