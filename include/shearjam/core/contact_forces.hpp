@@ -318,11 +318,11 @@ class ContactForceField {
   /// then again), since where their costs cross depends on the CPU.
   /// set_branching_pairs fixes it instead: a thread branches when its chunk has at most `pairs`
   /// listed pairs, else gathers (0 always gathers). The default thresholds are where the two
-  /// cost about the same on the Zen 4 VM of docs/performance.md: 2^13 for discs among disc walls
-  /// (session 15: branching cheaper at N = 900, gathering at 1e4, 2.8 pairs each), 2^15 for
-  /// other pairs that take the general path, 2^14 for ellipses (between N = 2000 and 4000, 7.7
-  /// pairs each), 2^13 for spherocylinders (branching cheaper at N = 900, gathering at 2000, 6.7
-  /// pairs each).
+  /// cost about the same on the family-25 VM of docs/performance.md (sessions 9-15): 2^13 for discs
+  /// among disc walls (session 15: branching cheaper at N = 900, gathering at 1e4, 2.8 pairs each),
+  /// 2^15 for other pairs that take the general path, 2^14 for ellipses (between N = 2000 and
+  /// 4000, 7.7 pairs each), 2^13 for spherocylinders (branching cheaper at N = 900, gathering at
+  /// 2000, 6.7 pairs each).
   void set_branching_pairs(std::size_t pairs) {
     branching_pairs_ = pairs;
     measured_loop_ = false;

@@ -2,9 +2,9 @@
 // at hand. The contact host has two pair loops that give the same sums to the bit (a branch on
 // whether a pair is within reach, or the pairs within reach gathered first, without that branch;
 // ContactForceField::pairs_in_blocks) and whose costs cross at a list length that depends on the
-// CPU: on the Zen 4 VM of sessions 15-22 gathering was the cheaper disc loop at N = 1e4, on the
-// Zen 5 VM of session 23 branching was, by 6-15 % (docs/performance.md). A fixed threshold is
-// right on one machine only, so the host measures.
+// CPU: on the AMD family-25 VM of session 15 gathering was the cheaper disc loop at N = 1e4, on
+// the family-26 (Zen 5) VM of session 23 branching was, by 4-15 % (docs/performance.md). A fixed
+// threshold is right on one machine only, so the host measures.
 //
 // Protocol: a trial runs the loops alternately, `rounds` times each (loop 0 first), timing each
 // run; every pair of consecutive runs (0 then 1) is a round that the faster one wins. After the
