@@ -14,6 +14,10 @@ With --repeat > 1 a last disc table gives each code's median over the repeats an
 the medians (the VM's speed drifts for minutes at a time, so single rows scatter).
 Spherocylinders are also compared with LAMMPS body/rounded/polygon two-vertex rods (rods.in,
 rods_data.py) at --rod-sizes.
+A last table gives the targets between shearjam's own runs (ellipses over discs, N = 1e4 and
+1e5 over 900, one thread over two) as ratios measured in one process, the two runs' rounds
+alternating (peer_bench's EllipsesOverDiscs, DiscsOver900, TwoThreadsOverOne): the rows above
+come from runs minutes apart, which the VM's drift makes scatter (--no-own-ratios skips it).
 """
 import argparse, json, os, re, subprocess, sys, tempfile
 from statistics import median
@@ -99,6 +103,9 @@ def main():
     ap.add_argument('--rod-sizes', default='900,10000',
                     help='N of the spherocylinder scene against LAMMPS body/rounded/polygon '
                     '(empty: none)')
+    ap.add_argument('--no-own-ratios', dest='own_ratios', action='store_false',
+                    help="skip the ratios between shearjam's own runs (ellipses / discs, "
+                    'N = 1e5 / 900, one / two threads), measured in one process')
     a = ap.parse_args()
     sizes = [int(s) for s in a.sizes.split(',') if s]
     print('| repeat | N | load | LAMMPS ns/pstep wall (cpu) | shearjam discs 1 thr wall (cpu) '
@@ -165,6 +172,31 @@ def main():
     for r, n, shape, ld, sh, s1 in other:
         print(f"| {r} | {n} | {shape} | {ld} | {sh['wall_ns']:.1f} ({sh['cpu_ns']:.1f}) | "
               f"{sh['cpu_ns'] / s1['cpu_ns']:.2f} |")
+    if a.own_ratios:
+        own_ratios(a.build)
+
+
+def own_ratios(build):
+    """The targets between shearjam's own runs, each pair of runs alternated in one process."""
+    exe = os.path.join(build, 'bench', 'peer_bench')
+    with tempfile.NamedTemporaryFile(suffix='.json') as f:
+        subprocess.run([exe, '--benchmark_filter=^(EllipsesOverDiscs|DiscsOver900|'
+                        'TwoThreadsOverOne)/', '--benchmark_out=' + f.name,
+                        '--benchmark_out_format=json'], check=True, stdout=subprocess.DEVNULL)
+        rows = json.load(open(f.name))['benchmarks']
+    print()
+    print('| ratio, in one process (rounds alternating) | N | first ns/pstep | second ns/pstep | '
+          'ratio | target | rounds |')
+    print('|' + '---|' * 7)
+    what = {'EllipsesOverDiscs': ('ellipses / discs', 'discs_ns', 'ellipses_ns', '<= 4'),
+            'DiscsOver900': ('discs at N / discs at 900', 'n900_ns', 'large_ns', '<= 1.5 at 1e5'),
+            'TwoThreadsOverOne': ('one thread / two threads', 'two_threads_ns', 'one_thread_ns',
+                                  '>= 1.7')}
+    for b in rows:
+        name, n = b['name'].split('/')[:2]
+        label, first, second, target = what[name]
+        print(f"| {label} | {n} | {b[first]:.1f} | {b[second]:.1f} | {b['ratio']:.2f} | "
+              f"{target} | {int(b['rounds'])} |", flush=True)
 
 
 if __name__ == '__main__':
