@@ -1195,7 +1195,7 @@ class ContactForceField {
   }
 
   using clock_time = std::chrono::steady_clock::time_point;
-  /// Sets gather_ for this evaluation's pair loop (thread 0's chunk has `pairs` listed pairs);
+  /// Sets gathered_, the loop of this evaluation (thread 0's chunk has `pairs` listed pairs);
   /// returns whether its time goes to the measured choice (loop_done).
   bool choose_loop(std::size_t pairs) {
     gathered_ = measured_loop_ ? loop_choice_.loop() == 1 : pairs > branching_pairs_;
