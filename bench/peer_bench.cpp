@@ -18,14 +18,26 @@
 namespace shearjam::bench {
 namespace {
 
+SceneSettings settings(int particles, int threads, double aspect) {
+  SceneSettings s;
+  s.particles = particles;
+  s.threads = threads;
+  s.aspect = aspect;
+  return s;
+}
+/// The scene after its untimed warm-up (the lattice relaxed, the flow settled).
+template <class Shape>
+SceneSimulation<Shape> warmed_scene(const SceneSettings& s) {
+  auto sim = make_scene<Shape>(s);
+  sim.advance_to(warm_up_steps(s) * s.dt);
+  return sim;
+}
+
 template <class Shape>
 void run_scene(benchmark::State& state, double aspect) {
-  SceneSettings s;
-  s.particles = static_cast<int>(state.range(0));
-  s.threads = static_cast<int>(state.range(1));
-  s.aspect = aspect;
-  auto sim = make_scene<Shape>(s);
-  sim.advance_to(warm_up_steps(s) * s.dt);  // relax the lattice, let the flow settle
+  const SceneSettings s =
+      settings(static_cast<int>(state.range(0)), static_cast<int>(state.range(1)), aspect);
+  auto sim = warmed_scene<Shape>(s);
   const long builds0 = sim.system().neighbours().builds();
   long steps = 0;
   const int chunk = std::max(1, static_cast<int>(2e5 / s.particles));
@@ -62,65 +74,49 @@ struct TimedRun {
     advance(steps);
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
-  double ns_per_particle_step(long rounds) const {
-    return 1e9 * seconds / (static_cast<double>(rounds) * steps * particles);
-  }
 };
 template <class Shape>
 TimedRun timed_run(int particles, int threads, double aspect) {
-  SceneSettings s;
-  s.particles = particles;
-  s.threads = threads;
-  s.aspect = aspect;
-  auto sim = std::make_shared<SceneSimulation<Shape>>(make_scene<Shape>(s));
-  sim->advance_to(warm_up_steps(s) * s.dt);
+  const SceneSettings s = settings(particles, threads, aspect);
+  auto sim = std::make_shared<SceneSimulation<Shape>>(warmed_scene<Shape>(s));
   const double dt = s.dt;
   return {[sim, dt](int steps) { sim->advance_to(sim->time() + steps * dt); }, particles,
           std::max(1, static_cast<int>(2e6 / particles))};
 }
-void report_ratio(benchmark::State& state, const TimedRun& a, const TimedRun& b, long rounds,
-                  const char* name_a, const char* name_b) {
-  const double ta = a.ns_per_particle_step(rounds), tb = b.ns_per_particle_step(rounds);
-  state.counters[std::string(name_a) + "_ns"] = ta;
-  state.counters[std::string(name_b) + "_ns"] = tb;
-  state.counters["ratio"] = tb / ta;
-}
-template <class F>
-void alternate(benchmark::State& state, TimedRun& a, TimedRun& b, F&& between) {
+/// Rounds of a and b in turn for the benchmark's iterations, then the counters.
+void alternate(benchmark::State& state, TimedRun a, TimedRun b, const std::string& name_a,
+               const std::string& name_b) {
   long rounds = 0;
   for (auto _ : state) {
-    between(0);
     a.round();
-    between(1);
     b.round();
     ++rounds;
   }
-  state.counters["rounds"] = static_cast<double>(rounds);
+  auto ns = [&](const TimedRun& r) {
+    return 1e9 * r.seconds / (static_cast<double>(rounds) * r.steps * r.particles);
+  };
   state.SetItemsProcessed(rounds);
+  state.counters["rounds"] = static_cast<double>(rounds);
+  state.counters[name_a + "_ns"] = ns(a);
+  state.counters[name_b + "_ns"] = ns(b);
+  state.counters["ratio"] = ns(b) / ns(a);
 }
 // Ellipses (alpha = 3) over discs at N (target: within 4x).
 void EllipsesOverDiscs(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  TimedRun discs = timed_run<Disc>(n, 1, 1.0), ellipses = timed_run<Ellipse>(n, 1, 3.0);
-  alternate(state, discs, ellipses, [](int) {});
-  report_ratio(state, discs, ellipses, static_cast<long>(state.counters["rounds"]), "discs",
-               "ellipses");
+  alternate(state, timed_run<Disc>(n, 1, 1.0), timed_run<Ellipse>(n, 1, 3.0), "discs", "ellipses");
 }
 // Discs at N over discs at 900 (target: within 1.5x at 1e5).
 void DiscsOver900(benchmark::State& state) {
-  TimedRun small = timed_run<Disc>(900, 1, 1.0);
-  TimedRun large = timed_run<Disc>(static_cast<int>(state.range(0)), 1, 1.0);
-  alternate(state, small, large, [](int) {});
-  report_ratio(state, small, large, static_cast<long>(state.counters["rounds"]), "n900", "large");
+  alternate(state, timed_run<Disc>(900, 1, 1.0),
+            timed_run<Disc>(static_cast<int>(state.range(0)), 1, 1.0), "n900", "large");
 }
 // One thread over two: two copies of the disc scene of N (the same steps to the bit), one run on
 // each thread count (target: two threads at least 1.7x one at N >= 1e4; ratio = one / two).
 void TwoThreadsOverOne(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
-  TimedRun two = timed_run<Disc>(n, 2, 1.0), one = timed_run<Disc>(n, 1, 1.0);
-  alternate(state, two, one, [](int) {});
-  report_ratio(state, two, one, static_cast<long>(state.counters["rounds"]), "two_threads",
-               "one_thread");
+  alternate(state, timed_run<Disc>(n, 2, 1.0), timed_run<Disc>(n, 1, 1.0), "two_threads",
+            "one_thread");
 }
 
 void Discs(benchmark::State& state) { run_scene<Disc>(state, 1.0); }
