@@ -2,8 +2,9 @@
 // same physics as explicit Euler on a short run of a small ellipse scene between walls (rate and
 // stress control), bit-identical results for any thread count, rejected steps instead of wrong
 // ones, a loud stall, a resume from the stepper's memory that continues bit for bit, and the
-// same steps whichever linear solver factorises the Newton matrix. Arrest of a jammed packing and k
-// / P = 1e5 are in stability_test.cpp.
+// same steps whichever linear solver factorises the Newton matrix, and damped steps (backtracks,
+// the geometric stiffness dropped) that still follow a tight reference. Arrest of a jammed packing
+// and k / P = 1e5 are in stability_test.cpp.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -304,6 +305,35 @@ TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
   EXPECT_EQ(b.chord_iterations, 0);
   EXPECT_GT(a.chord_iterations, 0);
   EXPECT_LT(a.newton_iterations, b.newton_iterations) << "fewer factorisations with reuse";
+}
+
+TEST(ImplicitEuler, DampedStepsOfACompressionFromALoosePlacementFollowDopri5) {
+  // 60 ellipses placed at phi = 0.4 and compressed at P = 1 with the app's Newton tolerance:
+  // particles pushed into new contacts make Newton's full correction overshoot, so the run
+  // backtracks, gives up the geometric stiffness inside line searches (which then go on along
+  // their direction) and takes no chord iteration after a damped step. Its trajectory must still
+  // be backward Euler's: against Dopri5 at tolerance 1e-8 it agrees to about one per cent of
+  // the motion (first order in steps of a few 1e-3 of the motion each).
+  const Driving d{Control::pressure, 0.0, 1.0, 0.0};
+  auto impl = testing::walled_scene<Ellipse, Ellipse, ImplicitEuler>(
+      60, 3.0, 0.4, 9, d, {.dt = 1e-3, .abs_tol = 1e-6}, 1e3);
+  auto ref = testing::walled_scene<Ellipse, Ellipse, Dopri5>(
+      60, 3.0, 0.4, 9, d, {.dt = 1e-4, .abs_tol = 1e-8, .rel_tol = 0}, 1e3);
+  const state_type x0 = ref.state();
+  impl.advance_to(20.0);
+  ref.advance_to(20.0);
+  const ImplicitEulerStats& s = impl.stepping().stats();
+  EXPECT_GT(s.backtracks, 0) << "the run must take damped steps";
+  EXPECT_GT(s.geometric_dropped, 0) << "the run must give up the geometric stiffness";
+  const std::int32_t n = ref.system().particle_count();
+  double moved = 0.0;
+  for (std::int32_t i = 0; i < n; ++i)
+    moved = std::max(
+        moved, std::hypot(ref.state()[3 * i] - x0[3 * i], ref.state()[3 * i + 1] - x0[3 * i + 1]));
+  ASSERT_GT(moved, 0.5) << "the compression must move the particles";
+  EXPECT_LT(max_distance(impl.state(), ref.state(), n, ref.system().boundary().length()),
+            0.02 * moved);
+  EXPECT_NEAR(impl.state()[3 * n + 1], ref.state()[3 * n + 1], 1e-3 * ref.state()[3 * n + 1]);
 }
 
 TEST(ImplicitEuler, APatternWithSlackTakesTheStepsOfTheTouchingPairsPatternToItsTolerance) {

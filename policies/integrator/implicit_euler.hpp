@@ -11,10 +11,10 @@
 // stress-control coupling u k^T by Sherman-Morrison. The orientation dependence of the drag and
 // the derivatives of the affine velocity stay in the residual (their size relative to D/h is the
 // strain per step). The geometric stiffness f hess(delta) is used while A stays positive
-// definite and the direction decreases the merit; otherwise it is dropped for the rest of the
-// step (Gauss-Newton, A positive definite). Globalisation: backtracking on the merit
-// E^T D^-1 E (Armijo). Converged when the largest correction (|dx|, |dy|, R |dtheta|, wall
-// entries) is at most abs_tol (length). Predictor: the last step's velocity (affine plus
+// definite and the line search along its direction needs no alpha below 0.1; otherwise it is
+// dropped for the rest of the step (Gauss-Newton, A positive definite). Globalisation: backtracking
+// on the merit E^T D^-1 E (Armijo). Converged when the largest correction (|dx|, |dy|, R |dtheta|,
+// wall entries) is at most abs_tol (length). Predictor: the last step's velocity (affine plus
 // non-affine motion), or the affine flow after a restart.
 // Chord iterations (reuse_factorization, the default): the factorisation, most of a step's time
 // at the paper's size (docs/performance.md), is kept for the step's later iterations while
@@ -323,6 +323,9 @@ class implicit_euler_stepper {
     state_type z_prev = z_;
     double merit_prev = infinity, alpha = 1.0;
     bool geometric = true, have_direction = false;
+    // Whether the factorisation in matrix_, and so the last direction, holds the geometric
+    // stiffness.
+    bool factorised_geometric = false, direction_geometric = false;
     // Chord iterations: whether the factorisation in matrix_ may serve the next iteration, and
     // whether the last correction came from an earlier factorisation.
     bool chord_ok = false, last_chord = false;
@@ -362,19 +365,27 @@ class implicit_euler_stepper {
         continue;
       }
       if (have_direction && !(merit <= (1.0 - 1e-4 * alpha) * merit_prev)) {
-        // Backtrack along the last direction; give up the geometric stiffness first.
+        // Backtrack along the last direction. Below alpha = 0.1 the geometric stiffness is
+        // given up for the step's later factorisations, but the search goes on along this
+        // direction: the Gauss-Newton direction from the same iterate came out nearly the same
+        // (the paper's scene: the same merits at every alpha), so restarting from it cost a
+        // factorisation and the same backtracks again (docs/performance.md, session 24). Only
+        // a search that fails along a direction with the geometric stiffness restarts there.
         ++stats_.backtracks;
         alpha *= 0.5;
         if (alpha < 0.1 && geometric) {
           geometric = false;
           ++stats_.geometric_dropped;
-          alpha = 1.0;
-          have_direction = false;
-          chord_ok = false;  // the factorisation held the geometric stiffness
-          z_ = z_prev;
-          continue;
+          chord_ok = false;  // the factorisation holds the geometric stiffness
         }
         if (alpha < 1.0 / 256.0) {
+          if (direction_geometric) {
+            alpha = 1.0;
+            have_direction = false;
+            direction_geometric = false;
+            z_ = z_prev;
+            continue;
+          }
           failure_ = "Newton line search failed";
           return false;
         }
@@ -392,9 +403,11 @@ class implicit_euler_stepper {
         ++stats_.newton_iterations;
         matrix_.assemble(sys, z_, h, g, geometric, wc);
         stats_.patterns = matrix_.pattern_builds();
+        factorised_geometric = geometric;
         if (matrix_.factorize()) return true;
         if (geometric) {
           geometric = false;
+          factorised_geometric = false;
           ++stats_.geometric_dropped;
           matrix_.assemble(sys, z_, h, g, false, wc);
         }
@@ -419,7 +432,10 @@ class implicit_euler_stepper {
         }
         return size;
       };
-      bool chord = s_.reuse_factorization && chord_ok;
+      // No chord iteration after a damped step: its correction is then about (1 - alpha) of the
+      // last one, which fails the contraction test below (in the paper's scene, 7652 of the
+      // 16489 chord restarts followed a damped step); it would cost a solve for nothing.
+      bool chord = s_.reuse_factorization && chord_ok && alpha == 1.0;
       if (!chord && !factorize_here()) return false;
       b = -b;
       double size = correction();
@@ -439,6 +455,7 @@ class implicit_euler_stepper {
       merit_prev = merit;
       alpha = 1.0;
       have_direction = true;
+      direction_geometric = factorised_geometric;
       last_chord = chord;
       chord_ok = true;
       last_size = size;
