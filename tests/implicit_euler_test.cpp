@@ -308,12 +308,13 @@ TEST(ImplicitEuler, ChordIterationsTakeTheStepsOfFullNewtonToItsTolerance) {
 }
 
 TEST(ImplicitEuler, DampedStepsOfACompressionFromALoosePlacementFollowDopri5) {
-  // 60 ellipses placed at phi = 0.4 and compressed at P = 1 with the app's Newton tolerance:
-  // particles pushed into new contacts make Newton's full correction overshoot, so the run
-  // backtracks, gives up the geometric stiffness inside line searches (which then go on along
-  // their direction) and takes no chord iteration after a damped step. Its trajectory must still
-  // be backward Euler's: against Dopri5 at tolerance 1e-8 it agrees to about one per cent of
-  // the motion (first order in steps of a few 1e-3 of the motion each).
+  // 60 ellipses placed at phi = 0.4 and compressed at P = 1, Newton tolerance 1e-6 (the app's
+  // 1e-6 <b> is 3.3e-7 here): particles pushed into new contacts make Newton's full correction
+  // overshoot, so the run backtracks, gives up the geometric stiffness inside line searches
+  // (which then go on along their direction) and takes no chord iteration after a damped step.
+  // Its trajectory must still be backward Euler's: against Dopri5 at tolerance 1e-8 it agrees to
+  // within about one step's motion (first order; 65 steps here, about 1.5 % of the motion each
+  // on average).
   const Driving d{Control::pressure, 0.0, 1.0, 0.0};
   auto impl = testing::walled_scene<Ellipse, Ellipse, ImplicitEuler>(
       60, 3.0, 0.4, 9, d, {.dt = 1e-3, .abs_tol = 1e-6}, 1e3);
