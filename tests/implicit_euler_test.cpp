@@ -327,13 +327,10 @@ TEST(ImplicitEuler, DampedStepsOfACompressionFromALoosePlacementFollowDopri5) {
   EXPECT_GT(s.backtracks, 0) << "the run must take damped steps";
   EXPECT_GT(s.geometric_dropped, 0) << "the run must give up the geometric stiffness";
   const std::int32_t n = ref.system().particle_count();
-  double moved = 0.0;
-  for (std::int32_t i = 0; i < n; ++i)
-    moved = std::max(
-        moved, std::hypot(ref.state()[3 * i] - x0[3 * i], ref.state()[3 * i + 1] - x0[3 * i + 1]));
+  const double L = ref.system().boundary().length();
+  const double moved = max_distance(ref.state(), x0, n, L);
   ASSERT_GT(moved, 0.5) << "the compression must move the particles";
-  EXPECT_LT(max_distance(impl.state(), ref.state(), n, ref.system().boundary().length()),
-            0.02 * moved);
+  EXPECT_LT(max_distance(impl.state(), ref.state(), n, L), 0.02 * moved);
   EXPECT_NEAR(impl.state()[3 * n + 1], ref.state()[3 * n + 1], 1e-3 * ref.state()[3 * n + 1]);
 }
 

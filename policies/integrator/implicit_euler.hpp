@@ -323,9 +323,9 @@ class implicit_euler_stepper {
     state_type z_prev = z_;
     double merit_prev = infinity, alpha = 1.0;
     bool geometric = true, have_direction = false;
-    // Whether the factorisation in matrix_, and so the last direction, holds the geometric
-    // stiffness.
-    bool factorised_geometric = false, direction_geometric = false;
+    // Whether the factorisation in matrix_, and so the last direction (none is taken between a
+    // factorisation and the directions it serves), holds the geometric stiffness.
+    bool factorised_geometric = false;
     // Chord iterations: whether the factorisation in matrix_ may serve the next iteration, and
     // whether the last correction came from an earlier factorisation.
     bool chord_ok = false, last_chord = false;
@@ -379,10 +379,9 @@ class implicit_euler_stepper {
           chord_ok = false;  // the factorisation holds the geometric stiffness
         }
         if (alpha < 1.0 / 256.0) {
-          if (direction_geometric) {
+          if (factorised_geometric) {
             alpha = 1.0;
             have_direction = false;
-            direction_geometric = false;
             z_ = z_prev;
             continue;
           }
@@ -455,7 +454,6 @@ class implicit_euler_stepper {
       merit_prev = merit;
       alpha = 1.0;
       have_direction = true;
-      direction_geometric = factorised_geometric;
       last_chord = chord;
       chord_ok = true;
       last_size = size;
